@@ -1,0 +1,156 @@
+"""The abstract syntax tree: immutable, hashable behaviour-tree values.
+
+A tree is a ``Node``: an operator name from the node table, a tuple of
+arguments (child ``Node``s, register names as ``str``, numbers as ``float`` or
+``int`` for ``N``), and, for probabilistic nodes, a randomness ``key`` that
+survives printing, parsing and reduction (spec section 2). Passes never edit a
+tree; they build new ones. Two equal subtrees are equal values, so per-node
+state (memory of ``seqm``/``selm``/``repeat``) is keyed by preorder position,
+never by node identity.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+
+from btlang.nodes import NODES, NodeKind
+
+Arg = "Node | str | float | int"
+
+
+@dataclass(frozen=True, slots=True)
+class Node:
+    op: str
+    args: tuple = ()
+    key: int | None = None
+    _hash: int = field(default=0, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_hash", hash((self.op, self.args, self.key)))
+
+    def __hash__(self) -> int:
+        return self._hash
+
+    @property
+    def kind(self) -> NodeKind:
+        return NODES[self.op]
+
+    @property
+    def children(self) -> tuple[Node, ...]:
+        return tuple(a for a in self.args if isinstance(a, Node))
+
+    @property
+    def params(self) -> tuple:
+        return tuple(a for a in self.args if not isinstance(a, Node))
+
+    def with_children(self, children: tuple[Node, ...] | list[Node]) -> Node:
+        """A copy with the child arguments replaced, in order (count may change
+        for composites)."""
+        params = [a for a in self.args if not isinstance(a, Node)]
+        return Node(self.op, tuple(params) + tuple(children), self.key)
+
+    def with_args(self, args: tuple) -> Node:
+        return Node(self.op, tuple(args), self.key)
+
+    def __repr__(self) -> str:  # compact, for test failures
+        from btlang.parser.printer import to_text
+
+        return f"Node<{to_text(self)}>"
+
+
+@dataclass(frozen=True, slots=True)
+class Program:
+    """A parsed file: its defines (bodies expanded) and its root tree (expanded)."""
+
+    defines: tuple[tuple[str, Node], ...]
+    root: Node
+
+
+def make(op: str, *args, key: int | None = None) -> Node:
+    """Convenience constructor: ``make("seq", make("bfront"), make("success"))``."""
+    return Node(op, tuple(args), key)
+
+
+def iter_preorder(tree: Node) -> Iterator[Node]:
+    stack = [tree]
+    while stack:
+        n = stack.pop()
+        yield n
+        stack.extend(reversed(n.children))
+
+
+def iter_with_paths(tree: Node, path: tuple[int, ...] = ()) -> Iterator[tuple[tuple[int, ...], Node]]:
+    """(path, node) in preorder; a path is the tuple of child indices from the root."""
+    yield path, tree
+    for i, c in enumerate(tree.children):
+        yield from iter_with_paths(c, path + (i,))
+
+
+def node_count(tree: Node) -> int:
+    return sum(1 for _ in iter_preorder(tree))
+
+
+def depth(tree: Node) -> int:
+    """Depth in nodes: a leaf has depth 1."""
+    kids = tree.children
+    return 1 + (max(depth(c) for c in kids) if kids else 0)
+
+
+def get_subtree(tree: Node, path: tuple[int, ...]) -> Node:
+    for i in path:
+        tree = tree.children[i]
+    return tree
+
+
+def replace_subtree(tree: Node, path: tuple[int, ...], new: Node) -> Node:
+    """A new tree with the subtree at ``path`` replaced by ``new``."""
+    if not path:
+        return new
+    kids = list(tree.children)
+    kids[path[0]] = replace_subtree(kids[path[0]], path[1:], new)
+    return tree.with_children(kids)
+
+
+def keys_in(tree: Node) -> set[int]:
+    return {n.key for n in iter_preorder(tree) if n.key is not None}
+
+
+def assign_keys(tree: Node) -> Node:
+    """Give every probabilistic node without a key the smallest unused positive
+    key, in preorder. Nodes that already have a key keep it."""
+    used = keys_in(tree)
+    counter = [1]
+
+    def fresh() -> int:
+        while counter[0] in used:
+            counter[0] += 1
+        used.add(counter[0])
+        return counter[0]
+
+    def walk(n: Node) -> Node:
+        key = n.key
+        if n.kind.stochastic and key is None:
+            key = fresh()
+        new_args = tuple(walk(a) if isinstance(a, Node) else a for a in n.args)
+        if key == n.key and new_args == n.args:
+            return n
+        return Node(n.op, new_args, key)
+
+    return walk(tree)
+
+
+PREFIX_OP = "sel"
+
+
+def with_prefix(evolved: Node) -> Node:
+    """The fixed prefix every evolved tree runs under: ``(sel avoiding EVOLVED)``."""
+    return Node("sel", (Node("avoiding"), evolved))
+
+
+def strip_prefix(tree: Node) -> Node | None:
+    """The evolved part of ``(sel avoiding X)``, or None if ``tree`` lacks the prefix."""
+    if tree.op == "sel" and len(tree.args) == 2 and tree.args[0] == Node("avoiding"):
+        second = tree.args[1]
+        return second if isinstance(second, Node) else None
+    return None

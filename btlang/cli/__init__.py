@@ -1,0 +1,1 @@
+"""The ``btc`` command line: one module per subcommand, listed in ``main.COMMANDS``."""

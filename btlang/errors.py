@@ -1,0 +1,36 @@
+"""Errors that a btlang user sees: ``FILE:LINE:COL: error: MESSAGE``.
+
+The parser works on ``(source, position)`` and turns a position into a line and
+column only when it raises (as CPython's ``tomllib`` does). The CLI catches
+``BtlangError`` and prints ``str(err)``; a user never sees a traceback.
+"""
+
+from __future__ import annotations
+
+
+class BtlangError(Exception):
+    """Any error caused by bad input (exit code 1 in the CLI)."""
+
+
+class ParseError(BtlangError):
+    def __init__(self, message: str, source: str, pos: int, filename: str = "<input>"):
+        self.message = message
+        self.source = source
+        self.pos = pos
+        self.filename = filename
+        super().__init__(message)
+
+    @property
+    def line(self) -> int:
+        return self.source.count("\n", 0, self.pos) + 1
+
+    @property
+    def column(self) -> int:
+        return self.pos - (self.source.rfind("\n", 0, self.pos) + 1) + 1
+
+    def __str__(self) -> str:
+        return f"{self.filename}:{self.line}:{self.column}: error: {self.message}"
+
+
+class UsageError(BtlangError):
+    """Bad command-line usage (exit code 2)."""

@@ -1,0 +1,173 @@
+"""The node table: the one description of btlang's node kinds and registers.
+
+Every stage reads this table: the parser (arity and argument types), the printer,
+the reference interpreter, the reducer, the genetic operators and the code
+generators. Adding a node is one entry here plus its semantics in each backend
+(``btlang.interpreter``, ``btlang.codegen``); a test checks every backend covers
+every entry.
+
+Argument kinds (spec section 2):
+
+- ``C``  a child tree (``C+`` in a signature: one or more further children)
+- ``W``  a writable vector register
+- ``V``  any vector register
+- ``K``  a real constant
+- ``A``  an angle in degrees
+- ``P``  a probability in [0, 1]
+- ``N``  an integer count
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+# Statuses, as small integers shared by every backend.
+SUCCESS = 0
+FAILURE = 1
+RUNNING = 2
+STATUS_NAMES = {SUCCESS: "S", FAILURE: "F", RUNNING: "R"}
+
+COMPOSITE = "composite"
+DECORATOR = "decorator"
+ACTION = "action"
+QUERY = "query"
+CONSTANT = "constant"
+GROUPS = (COMPOSITE, DECORATOR, ACTION, QUERY, CONSTANT)
+
+# Parameter kinds and their legal ranges (inclusive). The parser rejects values
+# outside them; the genetic operators draw from the narrower ``GENERATE_RANGES``.
+PARAM_KINDS = ("K", "A", "P", "N")
+PARAM_RANGES: dict[str, tuple[float, float]] = {
+    "K": (-1000.0, 1000.0),
+    "A": (-180.0, 180.0),
+    "P": (0.0, 1.0),
+    "N": (1, 9),
+}
+GENERATE_RANGES: dict[str, tuple[float, float]] = {
+    "K": (-25.0, 25.0),
+    "A": (-180.0, 180.0),
+    "P": (0.0, 1.0),
+    "N": (1, 9),
+}
+REGISTER_KINDS = ("W", "V")
+
+
+@dataclass(frozen=True)
+class NodeKind:
+    """One row of the node table."""
+
+    name: str
+    signature: tuple[str, ...]  # e.g. ("C", "C+") or ("W", "K", "A")
+    group: str
+    doc: str
+    opcode: int
+    stochastic: bool = False  # carries a randomness key (spec section 2)
+    memory: bool = False  # keeps per-robot memory across ticks
+
+    @property
+    def n_children_min(self) -> int:
+        return sum(1 for a in self.signature if a in ("C", "C+"))
+
+    @property
+    def variadic(self) -> bool:
+        return "C+" in self.signature
+
+    @property
+    def params(self) -> tuple[str, ...]:
+        """The non-child argument kinds, in order."""
+        return tuple(a for a in self.signature if a not in ("C", "C+"))
+
+    @property
+    def is_leaf(self) -> bool:
+        return self.n_children_min == 0
+
+    @property
+    def writes(self) -> bool:
+        return "W" in self.signature
+
+
+_ROWS: list[tuple[str, str, str, str, dict[str, bool]]] = [
+    ("seq", "C C+", COMPOSITE, "ticks children left to right; returns the first F or R, else S", {}),
+    ("sel", "C C+", COMPOSITE, "ticks children left to right; returns the first S or R, else F", {}),
+    ("seqm", "C C+", COMPOSITE, "sequence with memory: resumes at the child that returned R", {"memory": True}),
+    ("selm", "C C+", COMPOSITE, "selector with memory: resumes at the child that returned R", {"memory": True}),
+    ("invert", "C", DECORATOR, "S becomes F, F becomes S, R stays R", {}),
+    ("successd", "C", DECORATOR, "F becomes S; S and R pass", {}),
+    ("failured", "C", DECORATOR, "S becomes F; F and R pass", {}),
+    ("repeat", "N C", DECORATOR, "F passes up and resets; S counts down; S at 0 (then resets), else R", {"memory": True}),
+    ("movcv", "W K A", ACTION, "W := K*(cos A, sin A); S", {}),
+    ("movv", "W V", ACTION, "W := V; S", {}),
+    ("mulas", "W V K", ACTION, "W := W + K*V; S", {}),
+    ("rotav", "W V A", ACTION, "W := rot(A)*V; S", {}),
+    ("addv", "W V V", ACTION, "W := V1 + V2; S", {}),
+    ("ifanglt", "V A", QUERY, "S if V != 0 and angle(V) < A, else F", {}),
+    ("iflenlt", "V K", QUERY, "S if |V| < K, else F", {}),
+    ("ifprob", "V K", QUERY, "S with probability clamp(K*|V|, 0, 1), else F", {"stochastic": True}),
+    ("prob", "P", QUERY, "S with probability P, else F", {"stochastic": True}),
+    ("bfront", "", QUERY, "S if vblue is non-zero and points straight ahead, else F", {}),
+    ("bleft", "", QUERY, "S if the left camera third sees blue, else F", {}),
+    ("bright", "", QUERY, "S if the right camera third sees blue, else F", {}),
+    ("avoiding", "", ACTION, "if an IR reading exceeds the threshold: vgoal := -vprox and R; else F", {}),
+    ("success", "", CONSTANT, "always S", {}),
+    ("failure", "", CONSTANT, "always F", {}),
+    ("running", "", CONSTANT, "always R", {}),
+]
+
+NODES: dict[str, NodeKind] = {}
+for _i, (_name, _sig, _group, _doc, _flags) in enumerate(_ROWS):
+    NODES[_name] = NodeKind(
+        name=_name,
+        signature=tuple(_sig.split()),
+        group=_group,
+        doc=_doc,
+        opcode=_i,
+        **_flags,
+    )
+NODES_BY_OPCODE: tuple[NodeKind, ...] = tuple(NODES.values())
+
+
+@dataclass(frozen=True)
+class Register:
+    """One blackboard register (robot frame: x forward, y to the left)."""
+
+    name: str
+    index: int
+    writable: bool
+    doc: str
+
+
+_REGS = [
+    ("vgoal", True, "the direction the robot should move in; read by the motor law after each tick"),
+    ("vscr", True, "scratch vector"),
+    ("vblue", False, "unit vector toward the mean centre angle of the camera thirds seeing blue"),
+    ("vup", False, "world +x in the robot frame: (cos theta, -sin theta)"),
+    ("vattr", False, "sum of unit bearing vectors to neighbours in range-and-bearing range"),
+    ("vprox", False, "sum of P_i*(cos q_i, sin q_i) over the IR sensors"),
+    ("vzero", False, "(0, 0)"),
+]
+REGISTERS: dict[str, Register] = {
+    n: Register(n, i, w, d) for i, (n, w, d) in enumerate(_REGS)
+}
+REGISTERS_BY_INDEX: tuple[Register, ...] = tuple(REGISTERS.values())
+WRITABLE = tuple(r.name for r in REGISTERS.values() if r.writable)
+READABLE = tuple(REGISTERS)
+SENSOR_REGISTERS = tuple(r.name for r in REGISTERS.values() if not r.writable and r.name != "vzero")
+N_REGISTERS = len(REGISTERS)
+
+
+def kind(name: str) -> NodeKind:
+    return NODES[name]
+
+
+def param_in_range(kind_code: str, value: float) -> bool:
+    lo, hi = PARAM_RANGES[kind_code]
+    if not math.isfinite(value):
+        return False
+    if kind_code == "N" and value != int(value):
+        return False
+    return lo <= value <= hi
+
+
+def nodes_in_group(group: str) -> tuple[NodeKind, ...]:
+    return tuple(k for k in NODES.values() if k.group == group)

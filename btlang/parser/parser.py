@@ -1,0 +1,306 @@
+"""Recursive-descent parser: tokens to an immutable ``Node`` tree.
+
+Arguments are typed by the node table (``btlang.nodes``): a ``C`` takes a tree,
+``W``/``V`` a register name, ``K``/``A``/``P``/``N`` a number in range. Defines
+are expanded where they are used; the file's defines are kept in the returned
+``Program`` so a library can be printed back. Probabilistic nodes without an
+explicit ``:key`` get the smallest unused key in preorder (``ast.assign_keys``).
+"""
+
+from __future__ import annotations
+
+import math
+
+from btlang.ast import Node, Program, assign_keys
+from btlang.errors import ParseError
+from btlang.nodes import NODES, PARAM_RANGES, REGISTERS, WRITABLE
+from btlang.parser.tokenizer import EOF, KEYWORD, LPAREN, NAME, NUMBER, RPAREN, Token, tokenize
+
+_KIND_WORDS = {
+    "W": "a writable register",
+    "V": "a register",
+    "K": "a number",
+    "A": "an angle in degrees",
+    "P": "a probability",
+    "N": "an integer count",
+}
+
+
+class _Parser:
+    def __init__(self, source: str, filename: str):
+        self.source = source
+        self.filename = filename
+        self.tokens = tokenize(source, filename)
+        self.i = 0
+        self.defines: dict[str, Node] = {}
+        self.define_order: list[str] = []
+        self.open_parens: list[int] = []
+
+    # -- helpers -----------------------------------------------------------
+    def error(self, message: str, pos: int) -> ParseError:
+        return ParseError(message, self.source, pos, self.filename)
+
+    def peek(self) -> Token:
+        return self.tokens[self.i]
+
+    def next(self) -> Token:
+        t = self.tokens[self.i]
+        self.i += 1
+        return t
+
+    def where(self, pos: int) -> str:
+        e = self.error("", pos)
+        return f"{e.line}:{e.column}"
+
+    def expect_close(self, what: str) -> Token:
+        t = self.peek()
+        if t.type == RPAREN:
+            self.open_parens.pop()
+            return self.next()
+        if t.type == EOF:
+            opened = self.open_parens[-1]
+            raise self.error(f"expected ')' to close '(' at {self.where(opened)}, found end of file", t.pos)
+        raise self.error(f"expected ')' after {what}, found {t.describe()}", t.pos)
+
+    # -- grammar -----------------------------------------------------------
+    def parse_file(self) -> Program:
+        root: Node | None = None
+        while True:
+            t = self.peek()
+            if t.type == EOF:
+                break
+            if t.type == RPAREN:
+                raise self.error("unexpected ')' with no matching '('", t.pos)
+            if self.is_define():
+                if root is not None:
+                    raise self.error("defines must come before the root tree", t.pos)
+                self.parse_define()
+                continue
+            if root is not None:
+                raise self.error(
+                    f"expected end of file after the root tree, found {t.describe()} "
+                    "(a file holds exactly one root tree)",
+                    t.pos,
+                )
+            root = self.parse_tree()
+        if root is None:
+            t = self.peek()
+            what = "only defines" if self.defines else "an empty file"
+            raise self.error(f"expected a root tree, found {what}", t.pos)
+        defines = tuple((n, assign_keys(self.defines[n])) for n in self.define_order)
+        return Program(defines, assign_keys(root))
+
+    def is_define(self) -> bool:
+        t = self.peek()
+        nxt = self.tokens[self.i + 1] if self.i + 1 < len(self.tokens) else None
+        return t.type == LPAREN and nxt is not None and nxt.type == NAME and nxt.text == "define"
+
+    def parse_define(self) -> None:
+        open_tok = self.next()
+        self.open_parens.append(open_tok.pos)
+        self.next()  # 'define'
+        name_tok = self.next()
+        if name_tok.type != NAME:
+            raise self.error(f"expected a name after 'define', found {name_tok.describe()}", name_tok.pos)
+        name = name_tok.text
+        if name in NODES or name == "define":
+            raise self.error(f"cannot define '{name}': it is a node name", name_tok.pos)
+        if name in REGISTERS:
+            raise self.error(f"cannot define '{name}': it is a register name", name_tok.pos)
+        if name in self.defines:
+            raise self.error(f"'{name}' is already defined", name_tok.pos)
+        self.current_define = name
+        if self.peek().type == RPAREN:
+            raise self.error(f"expected a tree for define '{name}', found ')'", self.peek().pos)
+        body = self.parse_tree()
+        self.current_define = None
+        self.expect_close(f"the body of define '{name}'")
+        self.defines[name] = body
+        self.define_order.append(name)
+
+    current_define: str | None = None
+
+    def parse_tree(self) -> Node:
+        t = self.next()
+        if t.type == NAME:
+            return self.named_tree(t, ())
+        if t.type == LPAREN:
+            self.open_parens.append(t.pos)
+            head = self.next()
+            if head.type != NAME:
+                if head.type == EOF:
+                    raise self.error(
+                        f"expected ')' to close '(' at {self.where(t.pos)}, found end of file", head.pos
+                    )
+                raise self.error(f"expected a node name after '(', found {head.describe()}", head.pos)
+            if head.text == "define":
+                raise self.error("'define' is only allowed at the top level, before the root tree", head.pos)
+            if head.text in NODES:
+                return self.node_body(head)
+            ref = self.named_tree(head, ())
+            self.expect_close(f"'{head.text}' (a define takes no arguments)")
+            return ref
+        if t.type == EOF:
+            raise self.error("expected a tree, found end of file", t.pos)
+        if t.type == RPAREN:
+            raise self.error("expected a tree, found ')'", t.pos)
+        raise self.error(f"expected a tree, found {t.describe()}", t.pos)
+
+    def named_tree(self, t: Token, _args: tuple) -> Node:
+        name = t.text
+        if name in NODES:
+            kind = NODES[name]
+            if kind.signature:
+                raise self.error(
+                    f"'{name}' needs arguments ({' '.join(kind.signature)}): write ({name} ...)", t.pos
+                )
+            return Node(name)
+        if name == self.current_define:
+            raise self.error(f"recursive define: '{name}' uses itself", t.pos)
+        if name in self.defines:
+            return self.defines[name]
+        if name in REGISTERS:
+            raise self.error(f"expected a tree, found register '{name}'", t.pos)
+        raise self.error(f"unknown node or define '{name}'", t.pos)
+
+    def node_body(self, head: Token) -> Node:
+        kind = NODES[head.text]
+        name = kind.name
+        args: list = []
+        pos = 0  # argument number, 1-based in messages
+        for spec in kind.signature:
+            if spec == "C+":
+                while self.peek().type not in (RPAREN, EOF, KEYWORD):
+                    args.append(self.parse_tree())
+                continue
+            pos += 1
+            t = self.peek()
+            if t.type in (RPAREN, EOF, KEYWORD):
+                n_found = len(args)
+                raise self.error(
+                    f"'{name}' expects {_arity_words(kind.signature)}, found {n_found}",
+                    t.pos,
+                )
+            if spec == "C":
+                args.append(self.parse_tree())
+            elif spec in ("W", "V"):
+                args.append(self.register_arg(name, pos, spec))
+            else:
+                args.append(self.number_arg(name, pos, spec))
+        n_children = sum(1 for a in args if isinstance(a, Node))
+        if kind.variadic and n_children < kind.n_children_min:
+            raise self.error(
+                f"'{name}' needs at least {kind.n_children_min} children, found {n_children}",
+                self.peek().pos,
+            )
+        key = self.parse_keywords(kind)
+        t = self.peek()
+        if t.type not in (RPAREN, EOF):
+            raise self.error(
+                f"too many arguments to '{name}': it takes {_arity_words(kind.signature)}, "
+                f"found an extra {t.describe()}",
+                t.pos,
+            )
+        self.expect_close(f"the arguments of '{name}'")
+        return Node(name, tuple(args), key)
+
+    def parse_keywords(self, kind) -> int | None:
+        key = None
+        while self.peek().type == KEYWORD:
+            kw = self.next()
+            if kw.text != ":key":
+                raise self.error(f"unknown keyword '{kw.text}' (the only keyword is ':key')", kw.pos)
+            if not kind.stochastic:
+                raise self.error(
+                    f"':key' is only for probabilistic nodes (prob, ifprob), not '{kind.name}'", kw.pos
+                )
+            if key is not None:
+                raise self.error("':key' given twice", kw.pos)
+            v = self.next()
+            if v.type != NUMBER:
+                raise self.error(f"expected a positive integer after ':key', found {v.describe()}", v.pos)
+            x = float(v.text)
+            if not (math.isfinite(x) and x == int(x) and 1 <= x < 2**31):
+                raise self.error(f"':key' must be a positive integer below 2^31, found {v.text}", v.pos)
+            key = int(x)
+        return key
+
+    def register_arg(self, node: str, pos: int, spec: str) -> str:
+        t = self.next()
+        want = "a writable register (" + ", ".join(WRITABLE) + ")" if spec == "W" else "a register"
+        where = f"argument {pos} of '{node}' must be {want}"
+        if t.type == NAME:
+            if t.text in REGISTERS:
+                if spec == "W" and not REGISTERS[t.text].writable:
+                    raise self.error(f"{where}, found read-only register '{t.text}'", t.pos)
+                return t.text
+            raise self.error(f"{where}, found unknown register '{t.text}'", t.pos)
+        if t.type == LPAREN:
+            raise self.error(f"{where}, found a tree", t.pos)
+        raise self.error(f"{where}, found {t.describe()}", t.pos)
+
+    def number_arg(self, node: str, pos: int, spec: str) -> float | int:
+        t = self.next()
+        lo, hi = PARAM_RANGES[spec]
+        want = _KIND_WORDS[spec]
+        where = f"argument {pos} of '{node}' must be {want}"
+        if t.type != NUMBER:
+            found = "a tree" if t.type == LPAREN else t.describe()
+            if t.type == NAME and t.text in REGISTERS:
+                found = f"register '{t.text}'"
+            raise self.error(f"{where}, found {found}", t.pos)
+        x = float(t.text)
+        if not math.isfinite(x):
+            raise self.error(f"number '{t.text}' is not finite", t.pos)
+        if spec == "N":
+            if x != int(x) or not (lo <= x <= hi):
+                raise self.error(f"{where} from {int(lo)} to {int(hi)}, found {t.text}", t.pos)
+            return int(x)
+        if not (lo <= x <= hi):
+            raise self.error(f"{where} in [{_fmt(lo)}, {_fmt(hi)}], found {t.text}", t.pos)
+        return x
+
+
+def _fmt(x: float) -> str:
+    return str(int(x)) if x == int(x) else str(x)
+
+
+def _arity_words(signature: tuple[str, ...]) -> str:
+    fixed = [s for s in signature if s != "C+"]
+    n = len(fixed)
+    text = f"{n} argument{'s' if n != 1 else ''}"
+    if "C+" in signature:
+        text = f"at least {n + 1} arguments"
+    return f"{text} ({' '.join(signature)})"
+
+
+def parse_program(source: str | bytes, filename: str = "<input>") -> Program:
+    """Parse a whole file: its defines and its root tree."""
+    if isinstance(source, bytes):
+        source = decode(source, filename)
+    return _Parser(source, filename).parse_file()
+
+
+def parse(source: str | bytes, filename: str = "<input>") -> Node:
+    """Parse a file's text to its root tree, defines expanded."""
+    return parse_program(source, filename).root
+
+
+def decode(data: bytes, filename: str = "<input>") -> str:
+    """UTF-8 text of a file, or a ParseError at the first bad byte."""
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        prefix = data[: e.start].decode("utf-8")
+        raise ParseError(
+            f"file is not valid UTF-8: invalid byte 0x{data[e.start]:02x}", prefix, len(prefix), filename
+        ) from None
+    if text.startswith("\ufeff"):
+        text = text[1:]
+    return text
+
+
+def parse_file(path: str) -> Program:
+    with open(path, "rb") as f:
+        data = f.read()
+    return parse_program(data, path)
