@@ -215,9 +215,9 @@ class Interpreter:
             return RUNNING
         a = n.args
         if op == "movcv":
-            c, s_ = fm.cos_sin_deg(a[2])
+            cos_a, sin_a = fm.cos_sin_deg(a[2])
             k = f32(a[1])
-            self._write(a[0], i, (f32(k * c), f32(k * s_)))
+            self._write(a[0], i, (f32(k * cos_a), f32(k * sin_a)))
             return SUCCESS
         if op == "movv":
             self._write(a[0], i, self._read(a[1]))
@@ -230,9 +230,9 @@ class Interpreter:
             return SUCCESS
         if op == "rotav":
             v = self._read(a[1])
-            c, s_ = fm.cos_sin_deg(a[2])
-            x = f32(f32(c * v[0]) - f32(s_ * v[1]))
-            y = f32(f32(s_ * v[0]) + f32(c * v[1]))
+            cos_a, sin_a = fm.cos_sin_deg(a[2])
+            x = f32(f32(cos_a * v[0]) - f32(sin_a * v[1]))
+            y = f32(f32(sin_a * v[0]) + f32(cos_a * v[1]))
             self._write(a[0], i, (x, y))
             return SUCCESS
         if op == "addv":

@@ -19,7 +19,7 @@ INNER = tuple(k for k in NODES.values() if not k.is_leaf)
 
 # Numbers that matter for the laws: exact zeros of both signs, ones, range ends,
 # right angles, and arbitrary finite floats within range.
-_SPECIAL = {
+_SPECIAL: dict[str, list[float]] = {
     "K": [0.0, -0.0, 1.0, -1.0, 0.5, 2.0, 12.3],
     "A": [0.0, -0.0, 90.0, -90.0, 180.0, -180.0, 45.0, 18.67],
     "P": [0.0, 1.0, 0.5, 0.25],
@@ -66,7 +66,9 @@ def _inner(children: st.SearchStrategy[Node], max_children: int) -> st.SearchStr
     return st.sampled_from(INNER).flatmap(build)
 
 
-def trees(max_leaves: int = 24, max_children: int = 4, leaves: tuple[NodeKind, ...] = LEAVES) -> st.SearchStrategy[Node]:
+def trees(
+    max_leaves: int = 24, max_children: int = 4, leaves: tuple[NodeKind, ...] = LEAVES
+) -> st.SearchStrategy[Node]:
     """Random valid trees (keys assigned to probabilistic nodes)."""
     return st.recursive(
         _leaf(leaves), lambda ch: _inner(ch, max_children), max_leaves=max_leaves
@@ -114,8 +116,8 @@ def sensors(draw) -> Sensors:
         )
     )
     angles = np.radians([17, 49, 90, 150, -150, -90, -49, -17])
-    px = np.float32(sum(np.float32(p) * np.float32(np.cos(a)) for p, a in zip(prox, angles)))
-    py = np.float32(sum(np.float32(p) * np.float32(np.sin(a)) for p, a in zip(prox, angles)))
+    px = np.float32(sum(np.float32(p) * np.float32(np.cos(a)) for p, a in zip(prox, angles, strict=True)))
+    py = np.float32(sum(np.float32(p) * np.float32(np.sin(a)) for p, a in zip(prox, angles, strict=True)))
     up_angle = draw(st.floats(-np.pi, np.pi))
     return Sensors(
         vblue=blue_vector(blue),

@@ -4,14 +4,18 @@ Arguments are typed by the node table (``btlang.nodes``): a ``C`` takes a tree,
 ``W``/``V`` a register name, ``K``/``A``/``P``/``N`` a number in range. Defines
 are expanded where they are used; the file's defines are kept in the returned
 ``Program`` so a library can be printed back. Probabilistic nodes without an
-explicit ``:key`` get the smallest unused key in preorder (``ast.assign_keys``).
+explicit ``:key`` get keys when they are read: first those in defines (in file
+order, so every use of a define shares its node's key and a library prints back
+with its defines), then those in the root, each the smallest positive key not
+written anywhere in the file and not yet given, in preorder.
 """
 
 from __future__ import annotations
 
+import difflib
 import math
 
-from btlang.ast import Node, Program, assign_keys
+from btlang.ast import Node, Program
 from btlang.errors import ParseError
 from btlang.nodes import NODES, PARAM_RANGES, REGISTERS, WRITABLE
 from btlang.parser.tokenizer import EOF, KEYWORD, LPAREN, NAME, NUMBER, RPAREN, Token, tokenize
@@ -24,6 +28,9 @@ _KIND_WORDS = {
     "P": "a probability",
     "N": "an integer count",
 }
+_NON_FINITE_WORDS = ("inf", "infinity", "nan")
+# Deeper nesting is refused with a message (the passes recurse, one Python frame per level).
+MAX_NESTING = 200
 
 
 class _Parser:
@@ -33,8 +40,46 @@ class _Parser:
         self.tokens = tokenize(source, filename)
         self.i = 0
         self.defines: dict[str, Node] = {}
+        self.define_depths: dict[str, int] = {}
         self.define_order: list[str] = []
         self.open_parens: list[int] = []
+        self.later_defines = self._scan_defines()
+        self.used_keys = self._scan_keys()
+        self.next_key = 1
+
+    def _scan_keys(self) -> set[int]:
+        """Every key written as ``:key N`` in the file (bad ones are reported later)."""
+        toks = self.tokens
+        keys = set()
+        for j in range(len(toks) - 1):
+            if toks[j].type == KEYWORD and toks[j].text == ":key" and toks[j + 1].type == NUMBER:
+                x = float(toks[j + 1].text)
+                if math.isfinite(x) and x == int(x):
+                    keys.add(int(x))
+        return keys
+
+    def assign_keys(self, tree: Node) -> Node:
+        """Give each probabilistic node without a key the next fresh key, in preorder."""
+        args = tuple(self.assign_keys(a) if isinstance(a, Node) else a for a in tree.args)
+        key = tree.key
+        if key is None and tree.kind.stochastic:
+            while self.next_key in self.used_keys:
+                self.next_key += 1
+            key = self.next_key
+            self.used_keys.add(key)
+        if key == tree.key and args == tree.args:
+            return tree
+        return Node(tree.op, args, key)
+
+    def _scan_defines(self) -> dict[str, int]:
+        """Where each top-level ``(define NAME`` names NAME, to explain a use before it."""
+        found: dict[str, int] = {}
+        toks = self.tokens
+        for j in range(len(toks) - 2):
+            if toks[j].type == LPAREN and toks[j + 1].type == NAME and toks[j + 1].text == "define":
+                if toks[j + 2].type == NAME:
+                    found.setdefault(toks[j + 2].text, toks[j + 2].pos)
+        return found
 
     # -- helpers -----------------------------------------------------------
     def error(self, message: str, pos: int) -> ParseError:
@@ -87,8 +132,8 @@ class _Parser:
             t = self.peek()
             what = "only defines" if self.defines else "an empty file"
             raise self.error(f"expected a root tree, found {what}", t.pos)
-        defines = tuple((n, assign_keys(self.defines[n])) for n in self.define_order)
-        return Program(defines, assign_keys(root))
+        defines = tuple((n, self.defines[n]) for n in self.define_order)
+        return Program(defines, self.assign_keys(root))
 
     def is_define(self) -> bool:
         t = self.peek()
@@ -115,7 +160,8 @@ class _Parser:
         body = self.parse_tree()
         self.current_define = None
         self.expect_close(f"the body of define '{name}'")
-        self.defines[name] = body
+        self.defines[name] = self.assign_keys(body)
+        self.define_depths[name] = _depth(body)
         self.define_order.append(name)
 
     current_define: str | None = None
@@ -126,6 +172,8 @@ class _Parser:
             return self.named_tree(t, ())
         if t.type == LPAREN:
             self.open_parens.append(t.pos)
+            if len(self.open_parens) > MAX_NESTING:
+                raise self.error(f"trees nested deeper than {MAX_NESTING} levels are not supported", t.pos)
             head = self.next()
             if head.type != NAME:
                 if head.type == EOF:
@@ -158,10 +206,23 @@ class _Parser:
         if name == self.current_define:
             raise self.error(f"recursive define: '{name}' uses itself", t.pos)
         if name in self.defines:
+            if len(self.open_parens) + self.define_depths[name] > MAX_NESTING + 1:
+                raise self.error(
+                    f"using '{name}' here nests the tree deeper than {MAX_NESTING} levels, "
+                    "which is not supported",
+                    t.pos,
+                )
             return self.defines[name]
         if name in REGISTERS:
             raise self.error(f"expected a tree, found register '{name}'", t.pos)
-        raise self.error(f"unknown node or define '{name}'", t.pos)
+        if name in self.later_defines:
+            raise self.error(
+                f"'{name}' is used before its define at {self.where(self.later_defines[name])} "
+                "(a define may only use earlier defines)",
+                t.pos,
+            )
+        hint = _did_you_mean(name, [*NODES, *self.defines])
+        raise self.error(f"unknown node or define '{name}'{hint}", t.pos)
 
     def node_body(self, head: Token) -> Node:
         kind = NODES[head.text]
@@ -176,6 +237,8 @@ class _Parser:
             pos += 1
             t = self.peek()
             if t.type in (RPAREN, EOF, KEYWORD):
+                if t.type == EOF:
+                    self.expect_close(f"the arguments of '{name}'")
                 n_found = len(args)
                 raise self.error(
                     f"'{name}' expects {_arity_words(kind.signature)}, found {n_found}",
@@ -196,9 +259,11 @@ class _Parser:
         key = self.parse_keywords(kind)
         t = self.peek()
         if t.type not in (RPAREN, EOF):
+            if not kind.signature:
+                raise self.error(f"'{name}' takes no arguments, found {_found(t)}", t.pos)
             raise self.error(
                 f"too many arguments to '{name}': it takes {_arity_words(kind.signature)}, "
-                f"found an extra {t.describe()}",
+                f"found an extra {_found(t)}",
                 t.pos,
             )
         self.expect_close(f"the arguments of '{name}'")
@@ -227,14 +292,20 @@ class _Parser:
 
     def register_arg(self, node: str, pos: int, spec: str) -> str:
         t = self.next()
-        want = "a writable register (" + ", ".join(WRITABLE) + ")" if spec == "W" else "a register"
+        choices = WRITABLE if spec == "W" else tuple(REGISTERS)
+        want = ("a writable register" if spec == "W" else "a register") + " (" + ", ".join(choices) + ")"
         where = f"argument {pos} of '{node}' must be {want}"
         if t.type == NAME:
             if t.text in REGISTERS:
                 if spec == "W" and not REGISTERS[t.text].writable:
                     raise self.error(f"{where}, found read-only register '{t.text}'", t.pos)
                 return t.text
-            raise self.error(f"{where}, found unknown register '{t.text}'", t.pos)
+            if t.text in NODES or t.text in self.defines:
+                what = "node" if t.text in NODES else "define"
+                raise self.error(f"{where}, found {what} '{t.text}'", t.pos)
+            raise self.error(
+                f"{where}, found unknown register '{t.text}'{_did_you_mean(t.text, choices)}", t.pos
+            )
         if t.type == LPAREN:
             raise self.error(f"{where}, found a tree", t.pos)
         raise self.error(f"{where}, found {t.describe()}", t.pos)
@@ -245,13 +316,17 @@ class _Parser:
         want = _KIND_WORDS[spec]
         where = f"argument {pos} of '{node}' must be {want}"
         if t.type != NUMBER:
-            found = "a tree" if t.type == LPAREN else t.describe()
+            found = _found(t)
             if t.type == NAME and t.text in REGISTERS:
                 found = f"register '{t.text}'"
+            elif t.type == NAME and t.text in _NON_FINITE_WORDS:
+                found = f"'{t.text}' (numbers must be finite)"
             raise self.error(f"{where}, found {found}", t.pos)
         x = float(t.text)
         if not math.isfinite(x):
-            raise self.error(f"number '{t.text}' is not finite", t.pos)
+            raise self.error(
+                f"{where}, found '{t.text}', which is not finite (too large for a float)", t.pos
+            )
         if spec == "N":
             if x != int(x) or not (lo <= x <= hi):
                 raise self.error(f"{where} from {int(lo)} to {int(hi)}, found {t.text}", t.pos)
@@ -259,6 +334,27 @@ class _Parser:
         if not (lo <= x <= hi):
             raise self.error(f"{where} in [{_fmt(lo)}, {_fmt(hi)}], found {t.text}", t.pos)
         return x
+
+
+def _depth(tree: Node) -> int:
+    """Depth in nodes, without recursion."""
+    deepest = 0
+    stack = [(tree, 1)]
+    while stack:
+        node, d = stack.pop()
+        deepest = max(deepest, d)
+        stack.extend((c, d + 1) for c in node.children)
+    return deepest
+
+
+def _found(t: Token) -> str:
+    """A token as a message's 'found ...': a '(' starts a tree."""
+    return "a tree" if t.type == LPAREN else t.describe()
+
+
+def _did_you_mean(word: str, choices) -> str:
+    close = difflib.get_close_matches(word, list(choices), n=1, cutoff=0.84)
+    return f" (did you mean '{close[0]}'?)" if close else ""
 
 
 def _fmt(x: float) -> str:
@@ -291,7 +387,7 @@ def decode(data: bytes, filename: str = "<input>") -> str:
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as e:
-        prefix = data[: e.start].decode("utf-8")
+        prefix = data[: e.start].decode("utf-8").removeprefix("\ufeff")
         raise ParseError(
             f"file is not valid UTF-8: invalid byte 0x{data[e.start]:02x}", prefix, len(prefix), filename
         ) from None

@@ -4,7 +4,8 @@ Canonical form: nodes without arguments bare (``avoiding``), numbers in their
 shortest round-tripping form (integral values without a decimal point,
 ``-0`` kept), ``:key`` on every probabilistic node, and a node that does not fit
 on one line within ``width`` columns broken with each child on its own line,
-indented two spaces. ``print(parse(s))`` is idempotent and
+indented two spaces, except that its leading bare children stay on its first
+line (``(sel avoiding`` then the evolved tree below). ``print(parse(s))`` is idempotent and
 ``parse(print(t)) == t``.
 """
 
@@ -61,9 +62,14 @@ def _pretty(node: Node, indent: int, width: int, names: dict[Node, str], out: li
             head.append(a if isinstance(a, str) else format_number(a))
     if node.key is not None:
         head.append(f":key {node.key}")
+    kids = node.children
+    first = 0  # leading bare children stay on the head line: (sel avoiding
+    while first < len(kids) - 1 and (not kids[first].args or kids[first] in names):
+        head.append(_flat(kids[first], names))
+        first += 1
     out.append("(" + " ".join(head))
     pad = " " * (indent + 2)
-    for c in node.children:
+    for c in kids[first:]:
         sub: list[str] = []
         _pretty(c, indent + 2, width, names, sub)
         out.append(pad + sub[0])
@@ -80,11 +86,11 @@ def to_text(tree: Node, width: int = WIDTH, defines: tuple[tuple[str, Node], ...
     return "\n".join(lines)
 
 
-def program_to_text(program: Program, width: int = WIDTH, keep_defines: bool = False) -> str:
-    """A whole file, ending in a newline. Defines are printed (and used) only
-    with ``keep_defines``; otherwise the root is printed fully expanded."""
+def program_forms(program: Program, width: int = WIDTH, keep_defines: bool = False) -> list[str]:
+    """The canonical text of each top-level form, in file order: the defines
+    (only with ``keep_defines``), then the root."""
     if not keep_defines:
-        return to_text(program.root, width) + "\n"
+        return [to_text(program.root, width)]
     parts = []
     earlier: tuple[tuple[str, Node], ...] = ()
     for name, body in program.defines:
@@ -96,4 +102,10 @@ def program_to_text(program: Program, width: int = WIDTH, keep_defines: bool = F
             parts.append(f"(define {name}\n" + "\n".join("  " + ln for ln in lines) + ")")
         earlier = earlier + ((name, body),)
     parts.append(to_text(program.root, width, earlier))
-    return "\n\n".join(parts) + "\n"
+    return parts
+
+
+def program_to_text(program: Program, width: int = WIDTH, keep_defines: bool = False) -> str:
+    """A whole file, ending in a newline. Defines are printed (and used) only
+    with ``keep_defines``; otherwise the root is printed fully expanded."""
+    return "\n\n".join(program_forms(program, width, keep_defines)) + "\n"
