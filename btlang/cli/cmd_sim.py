@@ -1,0 +1,141 @@
+"""``btc sim FILE``: simulate a swarm running a tree and report its fitness (runtime stage).
+
+The tree in FILE runs on every robot exactly as written: evolved trees are
+stored with their ``(sel avoiding ...)`` prefix, and a hand-written tree that
+should avoid collisions must include it. Prints the mean and standard deviation
+of f_raw over K simulations (scenario ids 0..K-1); ``--json`` prints
+``{"fitness_mean", "fitness_std", "fitness": [...], ...}``; ``--log PATH``
+writes the trajectory log (.npz) of the first simulation.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+from btlang.cli.cmd_check import load_program
+from btlang.errors import BtlangError, UsageError
+from runtime.config import PROFILES, SimConfig
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected at least 1, got {v}")
+    return v
+
+
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not v > 0:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text}")
+    return v
+
+
+def add_simulation_arguments(parser: argparse.ArgumentParser) -> None:
+    d = SimConfig()
+    parser.add_argument(
+        "--robots", type=_positive_int, default=d.robots, help=f"swarm size (default {d.robots})"
+    )
+    parser.add_argument(
+        "--seconds",
+        type=_positive_float,
+        default=d.seconds,
+        help=f"simulated time per run (default {d.seconds:g})",
+    )
+    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument(
+        "--profile",
+        choices=sorted(PROFILES),
+        default=d.profile,
+        help=f"physics profile (default {d.profile})",
+    )
+    parser.add_argument(
+        "--start", choices=("random", "left"), default=d.start, help="robot start poses (default random)"
+    )
+    parser.add_argument(
+        "--backend",
+        choices=("bytecode", "specialised"),
+        default="bytecode",
+        help="tree backend (default bytecode)",
+    )
+    parser.add_argument(
+        "--arch", choices=("cpu", "cuda"), default="cpu", help="Taichi architecture (default cpu)"
+    )
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("file", metavar="FILE", help="a .bt file (the tree is run as written)")
+    add_simulation_arguments(parser)
+    parser.add_argument("--sims", type=_positive_int, default=1, help="number of simulations (default 1)")
+    parser.add_argument("--log", metavar="PATH", help="write the first simulation's trajectory log (.npz)")
+    parser.add_argument("--json", action="store_true", help="print JSON")
+
+
+def run(args: argparse.Namespace) -> int:
+    tree = load_program(args.file).root
+    if args.robots > 16:
+        raise UsageError("--robots must be 1..16")
+    from runtime import api
+
+    res = api.simulate(
+        tree,
+        robots=args.robots,
+        seconds=args.seconds,
+        sims=args.sims,
+        seed=args.seed,
+        profile=args.profile,
+        backend=args.backend,
+        arch=args.arch,
+        start=args.start,
+    )
+    fitness = [float(x) for x in res.f_raw]
+    out = {
+        "file": args.file,
+        "fitness_mean": float(np.mean(fitness)),
+        "fitness_std": float(np.std(fitness)),
+        "fitness": fitness,
+        "sum_dx": [float(x) for x in res.sum_dx],
+        "robots": args.robots,
+        "seconds": args.seconds,
+        "sims": args.sims,
+        "seed": args.seed,
+        "profile": args.profile,
+        "backend": args.backend,
+    }
+    if args.log:
+        log = api.log_trajectory(
+            tree,
+            robots=args.robots,
+            seconds=args.seconds,
+            seed=args.seed,
+            scenario=0,
+            profile=args.profile,
+            backend=args.backend,
+            start=args.start,
+            arch=args.arch,
+        )
+        try:
+            log.save(args.log)
+        except OSError as e:
+            raise BtlangError(f"{args.log}: cannot write log: {e.strerror}") from None
+        out["log"] = args.log
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(
+            f"{args.file}: fitness {out['fitness_mean']:.4f} +- {out['fitness_std']:.4f} "
+            f"over {args.sims} sims ({args.robots} robots, {args.seconds:g} s, "
+            f"{args.profile}, {args.backend})"
+        )
+        if args.log:
+            print(f"trajectory log of sim 0: {args.log}")
+    return 0

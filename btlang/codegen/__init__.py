@@ -1,0 +1,1 @@
+"""Code generation: Taichi source from btlang trees and the node table."""

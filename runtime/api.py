@@ -1,0 +1,91 @@
+"""Convenience entry points to the simulator (runtime stage): what the CLI, reducer and evolution call.
+
+Each function builds (or reuses, per process and configuration) a ``Simulator``
+and runs the tree as given: evolved trees must already carry the
+``(sel avoiding ...)`` prefix (``btlang.ast.with_prefix``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from btlang.ast import Node
+from runtime.config import SimConfig
+from runtime.simulator import EvalResult, Simulator
+from runtime.trajlog import TrajectoryLog
+
+_SIMS: dict[tuple, Simulator] = {}
+MIN_SLOTS = 32  # batches are rounded up to a power of two >= this, so small runs share one compiled module
+
+
+def slots_for(sims: int) -> int:
+    slots = MIN_SLOTS
+    while slots < sims:
+        slots *= 2
+    return slots
+
+
+def _simulator(config: SimConfig, sims: int, backend: str, arch: str, count_ticks: bool = False) -> Simulator:
+    key = (config, slots_for(sims), backend, arch, count_ticks)
+    sim = _SIMS.get(key)
+    if sim is None:
+        sim = _SIMS[key] = Simulator(
+            config, max_sims=slots_for(sims), backend=backend, arch=arch, count_ticks=count_ticks
+        )
+    return sim
+
+
+def simulate(
+    tree: Node,
+    robots: int = 9,
+    seconds: float = 60,
+    sims: int = 1,
+    seed: int = 0,
+    profile: str = "fast",
+    backend: str = "bytecode",
+    arch: str = "cpu",
+    start: str = "random",
+) -> EvalResult:
+    """Run ``tree`` on every robot in ``sims`` scenarios (ids 0..sims-1)."""
+    config = SimConfig(robots=robots, seconds=seconds, profile=profile, start=start)
+    sim = _simulator(config, sims, backend, arch)
+    return sim.evaluate([tree], np.zeros(sims, np.int64), np.arange(sims), seed)
+
+
+def log_trajectory(
+    tree: Node,
+    robots: int = 9,
+    seconds: float = 60,
+    seed: int = 0,
+    scenario: int = 0,
+    profile: str = "fast",
+    backend: str = "bytecode",
+    start: str = "random",
+    arch: str = "cpu",
+) -> TrajectoryLog:
+    """The full per-tick log of one simulation of ``tree``."""
+    config = SimConfig(robots=robots, seconds=seconds, profile=profile, start=start)
+    sim = _simulator(config, 1, backend, arch)
+    sim.reset(np.array([scenario]), seed)
+    sim.load([tree], np.zeros(1, np.int64))
+    log = sim.run(config.ticks, log=True)
+    assert isinstance(log, TrajectoryLog)
+    from btlang.parser import to_text
+
+    log.meta["tree"] = to_text(tree)
+    return log
+
+
+def tick_counts(
+    tree: Node, sims: int = 16, robots: int = 9, seconds: float = 60, seed: int = 0, profile: str = "fast"
+) -> np.ndarray:
+    """int64 per preorder node of ``tree``: ticks summed over robots, control steps and sims."""
+    from btlang.ast import node_count
+
+    config = SimConfig(robots=robots, seconds=seconds, profile=profile)
+    sim = _simulator(config, sims, "bytecode", "cpu", count_ticks=True)
+    sim.reset(np.arange(sims), seed)
+    sim.load([tree], np.zeros(sims, np.int64))
+    sim.zero_counts()
+    sim.run(config.ticks)
+    return sim.tick_counts()[0, : node_count(tree)]

@@ -1,0 +1,279 @@
+"""The batched swarm simulator: host driver of the generated Taichi module (runtime stage).
+
+``Simulator(config, max_sims, backend, arch)`` compiles (or loads from the
+cache) one module per process and configuration: fields sized for
+``max_sims`` simulations and trees, kernels for physics, sensing and the tree
+controller. Per generation a caller only uploads arrays: ``evaluate`` = ``reset``
+(scenario poses) + ``load`` (trees) + ``run`` (ticks). ``run`` continues from the
+current state, so a "real" swarm can keep its poses while robots load new trees.
+
+Backends: ``bytecode`` (the interpreter generated from the node table; any
+population, no recompile) and ``specialised`` (straight-line Taichi for the
+given trees; compiled per set of trees, for champions and cross-checks).
+
+Two ``Simulator`` objects with equal configuration share one module and its
+fields; each ``evaluate``/``reset`` claims them, and ``run`` refuses to continue
+state that another simulator has since overwritten.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from btlang.ast import Node
+from btlang.codegen import bytecode, module, specialised
+from btlang.errors import BtlangError
+from runtime.config import SimConfig
+from runtime.fitness import raw_fitness
+from runtime.scenario import initial_poses
+from runtime.taichi_env import ensure_init
+from runtime.trajlog import TrajectoryLog
+
+BACKENDS = ("bytecode", "specialised")
+_MODULES: dict[tuple, object] = {}
+
+
+@dataclass
+class EvalResult:
+    sum_dx: np.ndarray  # float32 [S]: the frisbee's summed x movement (relocation jumps excluded)
+    f_raw: np.ndarray  # float64 [S]: -sum_dx / (t_sim * v_max)
+    seconds: float = 0.0  # simulated time
+
+
+def _get_module(config: SimConfig, max_sims: int, max_trees: int, count_ticks: bool, controller: str):
+    key = (config.compile_key(), max_sims, max_trees, count_ticks, controller)
+    mod = _MODULES.get(key)
+    if mod is None:
+        consts = module.constants(config, max_sims, max_trees, count_ticks)
+        mod = module.load_generated(module.build_source(consts, controller))
+        mod.init_tables()  # type: ignore[attr-defined]
+        _MODULES[key] = mod
+    return mod
+
+
+class Simulator:
+    def __init__(
+        self,
+        config: SimConfig,
+        max_sims: int,
+        backend: str = "bytecode",
+        arch: str = "cpu",
+        max_trees: int | None = None,
+        count_ticks: bool = False,
+    ):
+        if backend not in BACKENDS:
+            raise BtlangError(f"unknown backend {backend!r} (choose from {', '.join(BACKENDS)})")
+        if max_sims < 1:
+            raise BtlangError("max_sims must be at least 1")
+        ensure_init(arch)
+        self.config = config
+        self.max_sims = max_sims
+        self.max_trees = max_trees or max_sims
+        self.backend = backend
+        self.count_ticks = count_ticks
+        self.mod: Any = None  # the generated Taichi module (fields and kernels)
+        if backend == "bytecode":
+            self.mod = _get_module(
+                config, max_sims, self.max_trees, count_ticks, bytecode.interpreter_source()
+            )
+        self.n_sims = 0
+        self.seed = 0
+        self.tick = 0
+        self._robot_trees = np.zeros((0, 0), np.int64)
+        self._trees: list[Node] = []
+
+    # -- state -------------------------------------------------------------------------------
+    def _claim(self) -> None:
+        self.mod._owner = self  # type: ignore[union-attr]
+
+    def _check_owner(self) -> None:
+        if self.mod is None or getattr(self.mod, "_owner", None) is not self:
+            raise BtlangError(
+                "simulator state was replaced (another Simulator with the same configuration "
+                "ran since); call reset() and load() again"
+            )
+
+    def reset(self, scenarios: np.ndarray, seed: int) -> None:
+        """Start fresh scenarios: keyed-random robot poses, frisbee at the centre, controllers cleared."""
+        scen = np.asarray(scenarios).astype(np.uint32).reshape(-1)
+        if not 1 <= len(scen) <= self.max_sims:
+            raise BtlangError(f"{len(scen)} simulations; this simulator holds 1..{self.max_sims}")
+        self.n_sims = len(scen)
+        self.seed = int(seed) & 0xFFFFFFFF
+        self.tick = 0
+        self._scen = scen
+        self._robot_trees = np.zeros((self.n_sims, self.config.robots), np.int64)  # tree hash per robot
+        if self.mod is not None:
+            self._upload_world()
+
+    def _upload_world(self) -> None:
+        mod = self.mod
+        s, r = self.max_sims, self.config.robots
+        poses = np.zeros((s, r, 3), np.float32)
+        poses[: self.n_sims] = initial_poses(self.config, self._scen, self.seed)
+        mod.pose.from_numpy(poses)
+        mod.disc.from_numpy(np.zeros((s, 2), np.float32))
+        scen = np.zeros(s, np.uint32)
+        scen[: self.n_sims] = self._scen
+        mod.scenario.from_numpy(scen)
+        mod.clear_world(self.n_sims)
+        mod.clear_controllers(self.n_sims, np.ones((s, r), np.int32))
+        self._claim()
+
+    def set_world(self, poses: np.ndarray, frisbee: np.ndarray) -> None:
+        """Overwrite the poses [n_sims, R, 3] and frisbee centres [n_sims, 2] (tests, experiments)."""
+        self._check_owner()
+        full = self.mod.pose.to_numpy()
+        full[: self.n_sims] = np.asarray(poses, np.float32).reshape(self.n_sims, self.config.robots, 3)
+        self.mod.pose.from_numpy(full)
+        disc = self.mod.disc.to_numpy()
+        disc[: self.n_sims] = np.asarray(frisbee, np.float32).reshape(self.n_sims, 2)
+        self.mod.disc.from_numpy(disc)
+
+    def load(self, trees: list[Node], tree_of_sim: np.ndarray) -> None:
+        """Give robots their trees (FULL trees, prefix included); robots whose tree changed start clean."""
+        if self._robot_trees.size == 0:
+            raise BtlangError("call reset() before load()")
+        trees = list(trees)
+        if not 1 <= len(trees) <= self.max_trees:
+            raise BtlangError(f"{len(trees)} trees; this simulator holds 1..{self.max_trees}")
+        tos = np.asarray(tree_of_sim, dtype=np.int64)
+        if tos.ndim == 1:
+            tos = np.repeat(tos[:, None], self.config.robots, axis=1)
+        if tos.shape != (self.n_sims, self.config.robots):
+            raise BtlangError(
+                f"tree_of_sim must have shape [{self.n_sims}] or "
+                f"[{self.n_sims}, {self.config.robots}], got {list(tos.shape)}"
+            )
+        if tos.min() < 0 or tos.max() >= len(trees):
+            raise BtlangError("tree_of_sim names a tree index out of range")
+        if self.backend == "specialised":
+            distinct = list(dict.fromkeys(trees))
+            ctrl = specialised.controller_source(distinct)
+            mod = _get_module(self.config, self.max_sims, len(distinct), self.count_ticks, ctrl)
+            remap = np.array([distinct.index(t) for t in trees])
+            if mod is not self.mod:
+                self.mod = mod
+                self._upload_world()
+                self._robot_trees = np.zeros((self.n_sims, self.config.robots), np.int64)
+            tos_dev = remap[tos]
+        else:
+            tos_dev = tos
+            code = bytecode.flatten_population(
+                trees, self.config.limits.max_nodes, self.config.limits.max_memory_nodes
+            )
+            self._upload_code(code)
+        self._check_owner()
+        ids = np.array([hash(t) for t in trees], np.int64)[tos]  # equal trees, equal hash (Node caches it)
+        changed = np.zeros((self.max_sims, self.config.robots), np.int32)
+        changed[: self.n_sims] = ids != self._robot_trees
+        self._robot_trees = ids
+        full = np.zeros((self.max_sims, self.config.robots), np.int32)
+        full[: self.n_sims] = tos_dev
+        self.mod.tree_of.from_numpy(full)
+        self.mod.clear_controllers(self.n_sims, changed)
+        self._trees = trees
+
+    def _upload_code(self, code: bytecode.Bytecode) -> None:
+        mod = self.mod
+        t = code.code.shape[0]
+        for name in ("code", "arg", "num", "slot"):
+            src = getattr(code, name)
+            full = np.zeros((self.max_trees,) + src.shape[1:], src.dtype)
+            full[:t] = src
+            getattr(mod, name).from_numpy(full)
+
+    # -- running -----------------------------------------------------------------------------
+    def run(self, ticks: int, log: bool = False, log_sim: int = 0) -> EvalResult | TrajectoryLog:
+        """Advance every simulation by ``ticks`` control steps from the current state.
+
+        Returns the fitness of this stretch (sum_dx counted from its start), or with
+        ``log=True`` the trajectory log of simulation ``log_sim``.
+        """
+        self._check_owner()
+        mod = self.mod
+        mod.zero_sum_dx(self.n_sims)
+        if not log:
+            mod.simulate(self.n_sims, int(ticks), self.tick, self.seed)
+            self.tick += int(ticks)
+            return self._result(ticks)
+        return self._run_logged(int(ticks), log_sim)
+
+    def _result(self, ticks: int) -> EvalResult:
+        seconds = ticks * self.config.dt
+        sum_dx = self.mod.sum_dx.to_numpy()[: self.n_sims].copy()
+        return EvalResult(
+            sum_dx=sum_dx, f_raw=raw_fitness(sum_dx, seconds, self.config.controller.v_max), seconds=seconds
+        )
+
+    def _run_logged(self, ticks: int, k: int) -> TrajectoryLog:
+        mod = self.mod
+        r = self.config.robots
+        poses = np.zeros((ticks + 1, r, 3), np.float32)
+        frisbee = np.zeros((ticks + 1, 2), np.float32)
+        sens = np.zeros((ticks, r, 4, 2), np.float32)
+        prox = np.zeros((ticks, r, 8), np.float32)
+        blue = np.zeros((ticks, r), np.int32)
+        wheels = np.zeros((ticks, r, 2), np.float32)
+        status = np.zeros((ticks, r), np.int8)
+        acting = np.zeros((ticks, r), np.int16)
+        relocated = np.zeros(ticks, bool)
+        poses[0] = mod.pose.to_numpy()[k]
+        frisbee[0] = mod.disc.to_numpy()[k]
+        for t in range(ticks):
+            mod.simulate(self.n_sims, 1, self.tick, self.seed)
+            self.tick += 1
+            poses[t + 1] = mod.pose.to_numpy()[k]
+            frisbee[t + 1] = mod.disc.to_numpy()[k]
+            sens[t] = mod.sens.to_numpy()[k]
+            prox[t] = mod.prox.to_numpy()[k]
+            blue[t] = mod.blue.to_numpy()[k]
+            wheels[t] = mod.wheels.to_numpy()[k]
+            status[t] = mod.status.to_numpy()[k]
+            acting[t] = mod.acting.to_numpy()[k]
+            relocated[t] = mod.relocated.to_numpy()[k] > 0
+        bits = np.stack([(blue & 1) != 0, (blue & 2) != 0, (blue & 4) != 0], axis=-1)
+        meta = {
+            "dt": self.config.dt,
+            "seed": self.seed,
+            "scenario": int(self._scen[k]),
+            "profile": self.config.profile,
+            "backend": self.backend,
+            "sum_dx": float(mod.sum_dx.to_numpy()[k]),
+        }
+        return TrajectoryLog(
+            poses=poses,
+            frisbee=frisbee,
+            vblue=sens[:, :, 0],
+            vup=sens[:, :, 1],
+            vattr=sens[:, :, 2],
+            vprox=sens[:, :, 3],
+            prox=prox,
+            blue=bits,
+            wheels=wheels,
+            status=status,
+            acting=acting,
+            relocated=relocated,
+            meta=meta,
+        )
+
+    def evaluate(
+        self, trees: list[Node], tree_of_sim: np.ndarray, scenarios: np.ndarray, seed: int
+    ) -> EvalResult:
+        """Fresh scenarios, these trees, ``config.seconds`` of simulated time."""
+        self.reset(scenarios, seed)
+        self.load(trees, tree_of_sim)
+        res = self.run(self.config.ticks)
+        assert isinstance(res, EvalResult)
+        return res
+
+    # -- inspection ----------------------------------------------------------------------------
+    def tick_counts(self) -> np.ndarray:
+        """int64 [trees, max_nodes]: ticks per node since the counters were zeroed (count_ticks only)."""
+        return self.mod.counts.to_numpy()[: len(self._trees)].astype(np.int64)
+
+    def zero_counts(self) -> None:
+        self.mod.zero_counts()

@@ -1,0 +1,59 @@
+"""Taichi initialisation: once per process, with the settings every btlang kernel assumes.
+
+Runtime stage. ``fast_math=False`` keeps float32 results identical across code
+shapes (bytecode vs specialised) and equal to numpy; ``advanced_optimization=False``
+keeps the compile time of generated code low; the CPU loop settings let fewer
+than 1024 simulations use every core (see shared notes on Taichi, sections 4-6).
+The offline cache lives in ``<cache>/ticache`` (``btlang.codegen.module.cache_dir``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import sys
+
+from btlang.codegen.module import cache_dir
+from btlang.errors import BtlangError
+
+_ARCH: str | None = None
+ARCHES = ("cpu", "cuda")
+
+
+def ensure_init(arch: str = "cpu", cpu_threads: int | None = None) -> None:
+    """Initialise Taichi for ``arch`` unless already done; a different arch is an error."""
+    global _ARCH
+    if arch not in ARCHES:
+        raise BtlangError(f"unknown arch {arch!r} (choose from {', '.join(ARCHES)})")
+    if _ARCH is not None:
+        if _ARCH != arch:
+            raise BtlangError(f"Taichi already runs on {_ARCH} in this process; start a new one for {arch}")
+        return
+    with contextlib.redirect_stdout(sys.stderr):  # Taichi's banners must not pollute --json output
+        _init(arch, cpu_threads)
+    _ARCH = arch
+
+
+def _init(arch: str, cpu_threads: int | None) -> None:
+    import taichi as ti
+
+    threads = cpu_threads or int(os.environ.get("BTLANG_CPU_THREADS", "0")) or None
+    kwargs = {"cpu_max_num_threads": threads} if threads else {}
+    ti.init(
+        arch=ti.cuda if arch == "cuda" else ti.cpu,
+        default_fp=ti.f32,
+        default_ip=ti.i32,
+        fast_math=False,
+        advanced_optimization=os.environ.get("BTLANG_TI_ADVANCED_OPT", "1") == "1",
+        offline_cache=True,
+        offline_cache_file_path=str(cache_dir() / "ticache"),
+        make_cpu_multithreading_loop=False,
+        default_cpu_block_dim=16,
+        random_seed=0,
+        log_level=ti.WARN,
+        **kwargs,
+    )
+    if arch == "cuda" and ti.lang.impl.current_cfg().arch != ti.cuda:
+        raise BtlangError(
+            "--arch cuda: no usable CUDA GPU on this machine (Taichi fell back to the CPU); use --arch cpu"
+        )

@@ -1,0 +1,95 @@
+"""The reference interpreter, the bytecode interpreter and the specialised code agree exactly.
+
+Random trees (btlang.testing.trees) on random sensor histories: identical root
+statuses, writable registers, wheel speeds and acting node at every tick. Many
+examples share one kernel launch per tick (runtime.harness).
+"""
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from btlang.ast import with_prefix
+from btlang.codegen import bytecode
+from btlang.interpreter import IMPLEMENTED, Interpreter
+from btlang.nodes import NODES
+from btlang.testing import sensor_histories, trees
+from runtime.harness import run_histories
+
+CASES = st.lists(st.tuples(trees(max_leaves=16), sensor_histories(1, 8)), min_size=1, max_size=24)
+
+
+def reference(tree, history, seed, sim):
+    interp = Interpreter(tree)
+    state = interp.new_state()
+    return [interp.tick(state, s, seed=seed, sim=sim, robot=0, tick=t) for t, s in enumerate(history)]
+
+
+def same(a, b) -> bool:
+    return np.float32(a) == np.float32(b)
+
+
+def assert_agree(cases, seed, backend):
+    tree_list = [t for t, _ in cases]
+    hists = [h for _, h in cases]
+    sims = [1000 + 7 * e for e in range(len(cases))]
+    got = run_histories(tree_list, hists, seed=seed, sims=sims, backend=backend)
+    for e, (tree, hist) in enumerate(cases):
+        want = reference(tree, hist, seed, sims[e])
+        for t, (w, g) in enumerate(zip(want, got[e], strict=False)):
+            where = f"example {e} tick {t} tree {tree!r}"
+            assert w.status == g.status, where
+            assert w.acting == g.acting, where
+            assert same(w.left, g.left) and same(w.right, g.right), where
+            for name in ("vgoal", "vscr"):
+                assert same(w.regs[name][0], g.regs[name][0]) and same(w.regs[name][1], g.regs[name][1]), (
+                    f"{where} {name} {w.regs[name]} {g.regs[name]}"
+                )
+
+
+def test_every_node_kind_has_a_snippet_in_every_backend():
+    assert bytecode.covered_kinds() == set(NODES)
+    assert set(IMPLEMENTED) == set(NODES)
+    from btlang.codegen import specialised
+    from btlang.testing import LEAVES
+
+    for kind in LEAVES:  # the specialised generator raises for a node it does not know
+        assert specialised._leaf(kind.name, _params(kind), 0, 1)
+
+
+def _params(kind):
+    vals = {"W": "vgoal", "V": "vblue", "K": 1.0, "A": 30.0, "P": 0.5, "N": 2}
+    return tuple(vals[a] for a in kind.params)
+
+
+@settings(
+    max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large]
+)
+@given(CASES, st.integers(0, 2**32 - 1))
+def test_bytecode_matches_reference(cases, seed):
+    assert_agree(cases, seed, "bytecode")
+
+
+@settings(
+    max_examples=2, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large]
+)
+@given(
+    st.lists(st.tuples(trees(max_leaves=10), sensor_histories(1, 6)), min_size=8, max_size=12),
+    st.integers(0, 2**32 - 1),
+)
+def test_specialised_matches_reference(cases, seed):
+    assert_agree(cases, seed, "specialised")
+
+
+@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(sensor_histories(20, 30))
+def test_prefixed_memory_tree_agrees_on_long_histories(hist):
+    from btlang.parser import parse
+
+    tree = with_prefix(
+        parse(
+            "(seqm (repeat 3 (prob 0.5 :key 1)) (selm (iflenlt vattr 1) (running)) "
+            "(mulas vscr vattr 2) (movv vgoal vscr))"
+        )
+    )
+    assert_agree([(tree, hist)] * 3, 5, "bytecode")

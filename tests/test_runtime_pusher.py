@@ -1,0 +1,14 @@
+"""The hand-designed pusher (examples/pusher.bt) beats driving forward, over 32 simulations of nine robots."""
+
+import numpy as np
+
+from btlang.parser import parse, parse_program
+from runtime import api
+
+
+def test_pusher_beats_forward():
+    pusher = parse_program(open("examples/pusher.bt").read()).root
+    forward = parse("(sel avoiding (movcv vgoal 1 0))")
+    p = api.simulate(pusher, robots=9, sims=32, seconds=30, seed=0)
+    f = api.simulate(forward, robots=9, sims=32, seconds=30, seed=0)
+    assert p.f_raw.mean() > f.f_raw.mean() + 2 * np.sqrt((p.f_raw.var() + f.f_raw.var()) / 32)
