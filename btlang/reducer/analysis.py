@@ -1,0 +1,229 @@
+"""Static analyses of behaviour trees, used by the reducer's guards (analysis stage).
+
+Every answer is a sound over-approximation under the contract (spec section 2):
+
+- ``statuses(t)``: the statuses ``t`` can return on some tick, in some state;
+- ``writes(t)`` / ``reads(t)``: the registers ``t`` may write / read;
+- ``has_memory(t)`` / ``is_stochastic(t)``: whether ``t`` holds a memory node
+  (``seqm``, ``selm``, ``repeat``) / a probabilistic node;
+- ``TreeFacts``: whole-tree facts (registers never written, registers live,
+  i.e. whose value can reach an observer: the motor law or a query's status).
+
+A subtree's only observable effects are its status and its register writes;
+its memory is private to it, and its random draws are counter-based (keyed by
+the node's own key), so drawing or not drawing never shifts another node's
+numbers. All answers are cached by value (trees are immutable and hashable).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+from btlang.ast import Node, iter_preorder
+from btlang.nodes import FAILURE, RUNNING, SUCCESS
+
+S, F, R = SUCCESS, FAILURE, RUNNING
+ALL = frozenset((S, F, R))
+CACHE_SIZE = 1 << 16
+
+# Actions that write their first argument: W := f(reads).
+WRITE_ACTIONS = frozenset(("movcv", "movv", "mulas", "rotav", "addv"))
+QUERIES_READING = frozenset(("ifanglt", "iflenlt", "ifprob"))
+MEMORY_NODES = frozenset(("seqm", "selm", "repeat"))
+_STOP = {"seq": F, "seqm": F, "sel": S, "selm": S}  # the status that ends a composite early
+_DONE = {"seq": S, "seqm": S, "sel": F, "selm": F}  # the status when every child passed
+
+
+def action_reads(n: Node) -> tuple[str, ...]:
+    """Registers a write action reads (for ``mulas`` its own target too)."""
+    a = n.args
+    if n.op == "movv":
+        return (a[1],)
+    if n.op == "mulas":
+        return (a[0], a[1])
+    if n.op == "rotav":
+        return (a[1],)
+    if n.op == "addv":
+        return (a[1], a[2])
+    return ()
+
+
+def node_writes(n: Node) -> frozenset[str]:
+    """Registers this node itself (not its children) may write."""
+    if n.op in WRITE_ACTIONS:
+        return frozenset((n.args[0],))
+    if n.op == "avoiding":
+        return frozenset(("vgoal",))
+    return frozenset()
+
+
+def node_reads(n: Node) -> frozenset[str]:
+    """Registers this node itself may read (sensor reads of avoiding/b* excluded)."""
+    if n.op in WRITE_ACTIONS:
+        return frozenset(action_reads(n))
+    if n.op in QUERIES_READING:
+        return frozenset((n.args[0],))
+    return frozenset()
+
+
+@lru_cache(maxsize=CACHE_SIZE)
+def writes(t: Node) -> frozenset[str]:
+    out = node_writes(t)
+    for c in t.children:
+        out = out | writes(c)
+    return out
+
+
+@lru_cache(maxsize=CACHE_SIZE)
+def reads(t: Node) -> frozenset[str]:
+    out = node_reads(t)
+    for c in t.children:
+        out = out | reads(c)
+    return out
+
+
+@lru_cache(maxsize=CACHE_SIZE)
+def has_memory(t: Node) -> bool:
+    return t.op in MEMORY_NODES or any(has_memory(c) for c in t.children)
+
+
+@lru_cache(maxsize=CACHE_SIZE)
+def is_stochastic(t: Node) -> bool:
+    return t.kind.stochastic or any(is_stochastic(c) for c in t.children)
+
+
+def is_pure(t: Node) -> bool:
+    """No register writes: the subtree's only observable is its status."""
+    return not writes(t)
+
+
+def is_functional(t: Node) -> bool:
+    """No writes and no memory: within one tick, a function of the sensors, the
+    registers and the tick's random numbers, so ticking it twice in a row gives
+    the same status twice."""
+    return not writes(t) and not has_memory(t)
+
+
+def _chain(op: str, kids: tuple[frozenset[int], ...], start: int) -> tuple[set[int], set[int]]:
+    """Statuses a composite can return when it starts at child ``start``, and
+    the child indices it can reach on the way."""
+    stop = _STOP[op]
+    out: set[int] = set()
+    reached: set[int] = set()
+    for j in range(start, len(kids)):
+        reached.add(j)
+        s = kids[j]
+        out |= s & {stop, R}
+        if s.isdisjoint({S, F} - {stop}):  # the child never lets the composite go on
+            return out, reached
+    out.add(_DONE[op])
+    return out, reached
+
+
+@lru_cache(maxsize=CACHE_SIZE)
+def statuses(t: Node) -> frozenset[int]:
+    """The statuses ``t`` may return (over-approximation)."""
+    op = t.op
+    if op == "success":
+        return frozenset((S,))
+    if op == "failure":
+        return frozenset((F,))
+    if op == "running":
+        return frozenset((R,))
+    if op in WRITE_ACTIONS:
+        return frozenset((S,))
+    if op == "avoiding":
+        return frozenset((R, F))
+    if op == "prob":
+        p = t.args[0]
+        if p <= 0:
+            return frozenset((F,))  # rand01 >= 0 is never < 0
+        if p >= 1:
+            return frozenset((S,))  # rand01 <= 1 - 2**-24 is always < 1
+        return frozenset((S, F))
+    if op == "ifprob":
+        v, k = t.args
+        if k <= 0 or v == "vzero":
+            return frozenset((F,))  # probability clamp(k*|v|) is 0
+        return frozenset((S, F))
+    if op == "iflenlt":
+        v, k = t.args
+        if k <= 0:
+            return frozenset((F,))  # |v| >= 0
+        if v == "vzero":
+            return frozenset((S,))
+        return frozenset((S, F))
+    if op == "ifanglt":
+        v, a = t.args
+        if v == "vzero" or a <= -180:
+            return frozenset((F,))  # float32 angles lie in [-180, 180]
+        return frozenset((S, F))
+    if t.kind.group == "query":
+        return frozenset((S, F))
+    kids = tuple(statuses(c) for c in t.children)
+    if op == "invert":
+        swap = {S: F, F: S, R: R}
+        return frozenset(swap[s] for s in kids[0])
+    if op == "successd":
+        return frozenset(S if s == F else s for s in kids[0])
+    if op == "failured":
+        return frozenset(F if s == S else s for s in kids[0])
+    if op == "repeat":
+        s = kids[0]
+        counted = {S} if t.args[0] == 1 else {S, R}
+        return frozenset((s & {F, R}) | (counted if S in s else set()))
+    if op in ("seq", "sel"):
+        return frozenset(_chain(op, kids, 0)[0])
+    if op in ("seqm", "selm"):
+        out: set[int] = set()
+        starts = {0}
+        done: set[int] = set()
+        while starts - done:
+            j = min(starts - done)
+            done.add(j)
+            st, reached = _chain(op, kids, j)
+            out |= st
+            starts |= {i for i in reached if R in kids[i]}
+        return frozenset(out)
+    return ALL
+
+
+def can_run(t: Node) -> bool:
+    return R in statuses(t)
+
+
+def overwrites_first(n: Node, reg: str) -> bool:
+    """``n`` always succeeds and sets all of ``reg`` from values not including ``reg``."""
+    return n.op in WRITE_ACTIONS and n.op != "mulas" and n.args[0] == reg and reg not in action_reads(n)
+
+
+@dataclass(frozen=True)
+class TreeFacts:
+    """Whole-tree facts for context guards. No rewrite adds a read of a writable
+    register or a write that was not in the subtree it replaced, so the facts
+    stay true while a pass rewrites the tree."""
+
+    written: frozenset[str]  # writable registers some node may write
+    live: frozenset[str]  # registers whose value can reach the motor law or a query
+
+
+def tree_facts(tree: Node) -> TreeFacts:
+    nodes = list(iter_preorder(tree))
+    written: set[str] = set()
+    for n in nodes:
+        written |= node_writes(n)
+    live = {"vgoal"}  # the motor law reads vgoal after every tick
+    for n in nodes:
+        if n.op in QUERIES_READING:
+            live.add(n.args[0])
+    changed = True
+    while changed:
+        changed = False
+        for n in nodes:
+            if n.op in WRITE_ACTIONS and n.args[0] in live:
+                new = set(action_reads(n)) - live
+                if new:
+                    live |= new
+                    changed = True
+    return TreeFacts(frozenset(written), frozenset(live))

@@ -1,0 +1,50 @@
+"""The reducer's pattern language: variables, runs, literals, replacement building."""
+
+from __future__ import annotations
+
+import pytest
+
+from btlang.ast import Node
+from btlang.errors import BtlangError
+from btlang.parser import parse, to_text
+from btlang.reducer.patterns import build, match, parse_pattern
+
+
+def matches(pattern: str, tree: str) -> list[dict]:
+    return list(match(parse_pattern(pattern), parse(tree)))
+
+
+def test_variable_runs_enumerate_every_split():
+    found = matches("(seq ?xs... success ?ys...)", "(seq bfront success bleft success)")
+    assert [(len(b["xs"]), len(b["ys"])) for b in found] == [(1, 2), (3, 0)]
+
+
+def test_repeated_variable_needs_equal_values():
+    assert matches("(seq ?xs... ?x ?x ?ys...)", "(seq bleft bfront bfront)")
+    assert not matches("(seq ?xs... ?x ?x ?ys...)", "(seq bleft bfront bleft)")
+    assert matches("(movv ?w ?w)", "(movv vscr vscr)") and not matches("(movv ?w ?w)", "(movv vscr vgoal)")
+
+
+def test_number_literals_match_by_value_including_negative_zero():
+    assert matches("(rotav ?w ?v 0)", "(rotav vgoal vblue -0)")
+    assert not matches("(rotav ?w ?v 0)", "(rotav vgoal vblue 1e-30)")
+    assert matches("(repeat 1 ?x)", "(repeat 1 bfront)") and not matches("(repeat 1 ?x)", "(repeat 2 bfront)")
+
+
+def test_node_patterns_ignore_keys_and_registers_match_themselves():
+    assert matches("(prob 1)", "(prob 1 :key 7)")
+    assert matches("(addv ?w ?v vzero)", "(addv vgoal vup vzero)")
+    assert not matches("(addv ?w ?v vzero)", "(addv vgoal vzero vup)")
+
+
+def test_build_substitutes_runs_and_keeps_subject_nodes():
+    (b,) = matches("(seq ?xs... (seq ?ys...) ?zs...)", "(seq bfront (seq (prob 0.5 :key 3) bleft) bright)")
+    out = build(parse_pattern("(seq ?xs... ?ys... ?zs...)"), b)
+    assert isinstance(out, Node)
+    assert to_text(out) == "(seq bfront (prob 0.5 :key 3) bleft bright)"
+
+
+@pytest.mark.parametrize("bad", ["(seq ?x", "(nosuch ?x)", "(seq ?x) extra", "(seq Bad)"])
+def test_bad_patterns_are_errors(bad):
+    with pytest.raises(BtlangError):
+        parse_pattern(bad)
