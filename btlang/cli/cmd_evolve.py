@@ -1,0 +1,240 @@
+"""``btc evolve``: island-model evolution of frisbee-pushing controllers (spec section 5).
+
+Runs ``--islands`` islands in this process (all their evaluations in one simulator launch
+per generation), prints one progress line per generation, records everything in a run
+store (``DIR/run.sqlite``; trajectory logs of the real swarm in ``DIR/logs/``), writes a
+checkpoint after every generation (``DIR/checkpoint.json``), and at the end
+``DIR/best.bt`` (the fittest tree, as the robot runs it) and ``DIR/best.reduced.bt`` (its
+reduction). Ctrl-C stops after the generation in progress (press twice to abandon it);
+``btc evolve --resume DIR`` continues exactly where the run stopped. Defaults are the
+paper's; see ``docs/evolution.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import time
+from datetime import datetime
+from pathlib import Path
+
+from btlang.errors import BtlangError, UsageError
+from btlang.evolution.config import EAConfig
+from btlang.evolution.individual import Individual
+
+DEFAULTS = EAConfig()
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    d = DEFAULTS
+    p.add_argument("--islands", type=int, help=f"number of islands (default {d.islands})")
+    p.add_argument("--pop", type=int, help=f"population per island (default {d.pop})")
+    p.add_argument("--elite", type=int, help=f"elite per island (default {d.elite}; pop/4 with --pop)")
+    length = p.add_mutually_exclusive_group()
+    length.add_argument("--generations", type=int, help="stop after this many generations")
+    length.add_argument("--minutes", type=float,
+                        help=f"experiment minutes at {d.seconds_per_generation}s a generation "
+                        f"(default {d.minutes:g})")
+    p.add_argument("--seconds", type=float, help=f"simulated seconds per evaluation (default {d.seconds})")
+    p.add_argument("--robots", type=int, help=f"robots per swarm (default {d.robots})")
+    p.add_argument("--seed", type=int, help=f"run seed (default {d.seed})")
+    p.add_argument("--profile", help=f"physics profile of the evaluations (default {d.profile})")
+    p.add_argument("--backend", choices=["bytecode", "specialised"],
+                   help=f"simulator backend (default {d.backend})")
+    p.add_argument("--arch", choices=["cpu", "cuda"], help=f"Taichi arch (default {d.arch})")
+    p.add_argument("--swap-every", type=float,
+                   help=f"experiment seconds between real-swarm loads (default {d.swap_every:g})")
+    real = p.add_mutually_exclusive_group()
+    real.add_argument("--real-swarm", dest="real_swarm", action="store_true", default=None,
+                      help="run the in-swarm experiment's real swarm (default)")
+    real.add_argument("--no-real-swarm", dest="real_swarm", action="store_false", help="skip the real swarm")
+    p.add_argument("--out", help="run directory (default runs/evolve-YYYYmmdd-HHMMSS)")
+    p.add_argument("--resume", metavar="DIR", help="continue the run checkpointed in DIR")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+
+
+def _config(args: argparse.Namespace) -> EAConfig:
+    pop = args.pop
+    elite = args.elite
+    if pop is not None and elite is None:
+        elite = max(1, round(pop * DEFAULTS.elite / DEFAULTS.pop))
+    migrants = None
+    if pop is not None:
+        migrants = min(DEFAULTS.migrants, max(1, pop - (elite or 1)))
+    return DEFAULTS.with_overrides(
+        islands=args.islands, pop=pop, elite=elite, migrants=migrants, generations=args.generations,
+        minutes=args.minutes, seconds=args.seconds, robots=args.robots, seed=args.seed, profile=args.profile,
+        backend=args.backend, arch=args.arch, swap_every=args.swap_every, real_swarm=args.real_swarm)
+
+
+def _check_simulation(config: EAConfig) -> None:
+    """Reject bad simulator settings before anything is written (BtlangError)."""
+    from runtime.config import SimConfig
+
+    for profile, start in ((config.profile, "random"), (config.real_profile, config.real_start)):
+        sim = SimConfig(robots=config.robots, seconds=config.seconds, profile=profile, start=start)
+        sim.physics  # noqa: B018 (validates the profile name)
+        if sim.ticks < 1:
+            raise BtlangError(f"--seconds {config.seconds:g} is shorter than one control step ({sim.dt}s)")
+
+
+class _Stopper:
+    """First Ctrl-C: stop after the generation in progress. Second: stop now."""
+
+    def __init__(self) -> None:
+        self.requested = False
+
+    def __call__(self, signum, frame) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+        print("\nbtc evolve: stopping after this generation (Ctrl-C again to abandon it)", file=sys.stderr)
+
+
+def _progress_line(evo, summary) -> str:
+    total = evo.config.total_generations
+    bests = summary.best
+    text = (f"gen {summary.generation + 1:>3}/{total}  t={summary.experiment_time:6.1f}s  "
+            f"EA fitness {summary.ea_fitness:+.3f}  best {max(bests):+.3f}  "
+            f"population mean {summary.population_mean:+.3f}  ")
+    if len(bests) <= 4:
+        text += "islands " + " ".join(f"{b:+.3f}" for b in bests) + "  "
+    text += f"{summary.sims_per_second:6.0f} sims/s  {summary.wall_seconds:5.1f}s"
+    for seg in summary.segments:
+        text += f"  [real segment {seg.segment}: f={seg.f_real:+.3f}]"
+    return text
+
+
+def _header(ind: Individual, what: str) -> str:
+    return (f"; {what}: individual {ind.id} ({ind.operator}), {ind.n_evals} evaluations, "
+            f"mean fitness {ind.mean:.4f}, 95% lower bound {ind.lcb95:.4f}\n")
+
+
+def write_results(evo, out: Path) -> tuple[Individual, Path, Path, str]:
+    """DIR/best.bt and DIR/best.reduced.bt; returns (best, paths, how it was reduced)."""
+    from btlang.ast import with_prefix
+    from btlang.evolution.run import write_atomic
+
+    best = evo.fittest()
+    full = with_prefix(best.tree)
+    best_path, reduced_path = out / "best.bt", out / "best.reduced.bt"
+    write_atomic(best_path, _header(best, "fittest") + tree_text_pretty(full) + "\n")
+    how = "reduced by btlang.reducer"
+    try:
+        from btlang import reducer
+
+        reduce_fn = getattr(reducer, "reduce_tree", None) or getattr(reducer, "reduce", None)
+    except ImportError:
+        reduce_fn = None
+    if reduce_fn is None:
+        reduced, how = full, "copied (no reducer available)"
+    else:
+        result = reduce_fn(full)
+        reduced = getattr(result, "tree", result)
+    write_atomic(reduced_path, _header(best, f"reduction ({how})") + tree_text_pretty(reduced) + "\n")
+    return best, best_path, reduced_path, how
+
+
+def tree_text_pretty(tree) -> str:
+    from btlang.parser import to_text
+
+    return to_text(tree)
+
+
+def _summary(evo, best: Individual, out: Path, paths: tuple[Path, Path], how: str) -> str:
+    from btlang.ast import node_count
+
+    lines = ["", "island  fittest id     evals  mean fitness  population mean"]
+    last = evo.history[-1] if evo.history else None
+    for k, isl in enumerate(evo.islands):
+        b = isl.evaluated_best
+        pop_mean = last.mean[k] if last else float("nan")
+        lines.append(f"{k:>6}  {b.id:<13d}  {b.n_evals:>5}  {b.mean:+12.3f}  {pop_mean:+15.3f}")
+    if last:
+        lines.append(f"EA fitness (mean of the islands' fittest): {last.ea_fitness:+.3f}   "
+                     f"population mean: {last.population_mean:+.3f}")
+    if evo.segments:
+        lines.append("real swarm (f_real per segment, as the paper's Table 2): "
+                     + "  ".join(f"{s.segment}: {s.f_real:+.3f}" for s in evo.segments))
+    lines.append(f"fittest: individual {best.id}, mean {best.mean:+.3f} over {best.n_evals} evaluations, "
+                 f"{node_count(best.tree)} evolved nodes")
+    lines.append(f"best tree:    {paths[0]}")
+    lines.append(f"reduced tree: {paths[1]} ({how})")
+    lines.append(f"run store:    {out / 'run.sqlite'}  (btc runs show {out})")
+    lines.append(f"resume with:  btc evolve --resume {out}")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    from btlang.evolution.run import CHECKPOINT, Evolution
+    from btlang.evolution.store import RunStore
+
+    if args.resume:
+        if args.out and Path(args.out) != Path(args.resume):
+            raise UsageError("--resume DIR continues in DIR; do not give --out as well")
+        changed = [name for name in ("islands", "pop", "elite", "seconds", "robots", "seed", "profile",
+                                     "backend", "arch", "swap_every", "real_swarm")
+                   if getattr(args, name) is not None]
+        if changed:
+            flag = "--" + changed[0].replace("_", "-")
+            raise UsageError(f"--resume keeps the run's settings; cannot change {flag}")
+        out = Path(args.resume)
+        store = RunStore.open(out)
+        try:
+            evo = Evolution.resume(out, store=store, generations=args.generations, minutes=args.minutes)
+        except BaseException:
+            store.close(None)
+            raise
+        if not args.quiet:
+            print(f"btc evolve: resuming {out} at generation {evo.generation}/{evo.config.total_generations}")
+    else:
+        config = _config(args)
+        _check_simulation(config)
+        out = Path(args.out) if args.out else Path("runs") / datetime.now().strftime("evolve-%Y%m%d-%H%M%S")
+        if (out / CHECKPOINT).exists() or (out / "run.sqlite").exists():
+            raise BtlangError(f"{out}: already holds a run (use --resume {out}, or another --out)")
+        store = RunStore.create(out, config.to_dict())
+        if not args.quiet:
+            c = config
+            real = f", real swarm every {c.swap_every:g}s" if c.real_swarm else ""
+            print(f"btc evolve: {c.islands} islands x {c.pop}, {c.total_generations} generations, "
+                  f"{c.robots} robots x {c.seconds:g}s per evaluation{real} -> {out}")
+            print("btc evolve: compiling the simulator (once per process) ...", flush=True)
+        try:
+            evo = Evolution.new(config, out_dir=out, store=store)
+        except BaseException:
+            store.close("failed")
+            raise
+    stopper = _Stopper()
+    previous = signal.signal(signal.SIGINT, stopper)
+    start = time.perf_counter()
+    status = "finished"
+    try:
+        def progress(summary) -> None:
+            if not args.quiet:
+                print(_progress_line(evo, summary), flush=True)
+
+        evo.run(progress=progress, should_stop=lambda: stopper.requested)
+        if not evo.done:
+            status = "interrupted"
+    except KeyboardInterrupt:
+        status = "interrupted"
+        raise
+    except BaseException:
+        status = "failed"
+        raise
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        store.close(status)
+    best, best_path, reduced_path, how = write_results(evo, out)
+    if not args.quiet:
+        print(_summary(evo, best, out, (best_path, reduced_path), how))
+        wall = time.perf_counter() - start
+        print(f"btc evolve: at generation {evo.generation} after {wall:.1f}s wall time")
+    if status == "interrupted":
+        print(f"btc evolve: stopped at generation {evo.generation}; continue with btc evolve --resume {out}",
+              file=sys.stderr)
+        return 130
+    return 0
+

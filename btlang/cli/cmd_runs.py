@@ -1,0 +1,236 @@
+"""``btc runs``: query run stores (list, show, best, export).
+
+Pipeline stage: after (or during) ``btc evolve`` / ``btc island``. RUN is a run
+directory (holding ``run.sqlite``), the database file itself, or a folder of
+per-island stores (``RUN/island-I/run.sqlite``, as ``btc island`` writes), which
+are then read together.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+from typing import TextIO
+
+from btlang.errors import BtlangError, UsageError
+from btlang.evolution.store import DB_NAME, RunStore, find_runs
+
+DEFAULT_RUNS_DIR = "runs"
+
+EXPORT_TABLES = {
+    # table -> (columns, row source)
+    "population": ("island generation slot individual_id n_evals mean var origin_island born_generation "
+                   "operator parents tree").split(),
+    "individuals": "id island born_generation operator parents tree".split(),
+    "generations": "island generation best_id mean_fitness best_fitness wall_time sims_per_s pop_size "
+                   "stats recorded".split(),
+    "migrations": "generation to_island from_island individual_id source_generation n_evals mean var".split(),
+    "segments": "segment t_start t_end f_real trees log_path".split(),
+}
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    sub = parser.add_subparsers(dest="runs_command", metavar="ACTION")
+    p = sub.add_parser("list", help="list the runs under folders (default runs/)")
+    p.add_argument("dirs", nargs="*", metavar="DIR", help=f"folders to search (default {DEFAULT_RUNS_DIR}/)")
+    p = sub.add_parser("show", help="a run's config and per-island generation table")
+    p.add_argument("run", metavar="RUN")
+    p.add_argument("--island", type=int, help="only this island")
+    p.add_argument("--last", type=int, metavar="N", help="only the last N generations of each island")
+    p = sub.add_parser("best", help="print the fittest tree (a .bt text) of a run")
+    p.add_argument("run", metavar="RUN")
+    p.add_argument("--island", type=int, help="this island's fittest (default: the fittest island)")
+    p.add_argument("--generation", type=int, help="at this generation (default: each island's last)")
+    p.add_argument("--full", action="store_true", help="with the fixed prefix (sel avoiding ...)")
+    p = sub.add_parser("export", help="write a run's history as CSV")
+    p.add_argument("run", metavar="RUN")
+    p.add_argument("--csv", action="store_true", required=True, help="CSV output (the only format)")
+    p.add_argument("--table", choices=sorted(EXPORT_TABLES), default="population",
+                   help="what to export (default population: every individual of every generation, "
+                        "with its tree; individuals: each individual once)")
+    p.add_argument("-o", "--output", metavar="FILE", help="write to FILE (atomically) instead of stdout")
+
+
+def open_stores(run: str) -> list[RunStore]:
+    """The store(s) of RUN; several for a folder of per-island stores."""
+    path = Path(run)
+    if not path.exists():
+        raise BtlangError(f"{run}: no such file or directory")
+    if path.is_file() or (path / DB_NAME).is_file():
+        return [RunStore.open(path)]
+    nested = [d for d in find_runs(path, max_depth=1) if d != path]
+    if not nested:
+        raise BtlangError(f"{run}: not a run (no {DB_NAME} in it or its sub-folders)")
+    return [RunStore.open(d) for d in nested]
+
+
+def _close(stores: list[RunStore]) -> None:
+    for s in stores:
+        s.close(status=None)
+
+
+def _fmt(x: object, digits: int = 4) -> str:
+    if x is None:
+        return "-"
+    if isinstance(x, float):
+        return f"{x:.{digits}f}"
+    return str(x)
+
+
+def _table(rows: list[list[str]], header: list[str]) -> str:
+    widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(header)]
+    lines = ["  ".join(h.rjust(w) for h, w in zip(header, widths, strict=True)).rstrip()]
+    lines += ["  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)).rstrip() for r in rows]
+    return "\n".join(lines)
+
+
+def cmd_list(args: argparse.Namespace) -> int:
+    dirs = args.dirs or [DEFAULT_RUNS_DIR]
+    rows = []
+    for d in dirs:
+        if not Path(d).is_dir():
+            raise BtlangError(f"{d}: no such folder")
+        for run_dir in find_runs(d):
+            store = RunStore.open(run_dir)
+            try:
+                info = store.info()
+                gens = store.generations()
+                best = max((g["best_fitness"] for g in gens if g["best_fitness"] is not None), default=None)
+                last = max((g["generation"] for g in gens), default=None)
+                rows.append([str(run_dir), info["status"], info["started"], str(len(store.island_ids())),
+                             _fmt(last), _fmt(best), str(info["individuals"])])
+            finally:
+                store.close(status=None)
+    if not rows:
+        print(f"no runs under {', '.join(dirs)}", file=sys.stderr)
+        return 0
+    print(_table(rows, ["run", "status", "started", "islands", "last gen", "best", "individuals"]))
+    return 0
+
+
+def cmd_show(args: argparse.Namespace) -> int:
+    stores = open_stores(args.run)
+    try:
+        for store in stores:
+            info = store.info()
+            print(f"run {info['directory']}: {info['status']}, started {info['started']}, "
+                  f"updated {info['updated']}, seed {_fmt(info['seed'])}")
+            print(f"  {info['individuals']} individuals, {info['generations']} island-generations, "
+                  f"{info['migrations']} migrations, {info['segments']} real-swarm segments")
+            print("config:")
+            for key, value in sorted(info["config"].items()):
+                print(f"  {key} = {json.dumps(value)}")
+            hosts = {i["island"]: i["host"] for i in store.islands()}
+            migrants: dict[tuple[int, int], int] = {}
+            for m in store.migrations(args.island):
+                k = (m["to_island"], m["generation"])
+                migrants[k] = migrants.get(k, 0) + 1
+            for island in store.island_ids():
+                if args.island is not None and island != args.island:
+                    continue
+                gens = store.generations(island)
+                if args.last is not None:
+                    gens = gens[-args.last:] if args.last > 0 else []
+                total = len(store.generations(island))
+                print(f"island {island} ({hosts.get(island, 'unregistered')}): {total} generations")
+                rows = [[str(g["generation"]), _fmt(g["mean_fitness"]), _fmt(g["best_fitness"]),
+                         str(g["best_id"]), _fmt(g["wall_time"], 2), _fmt(g["sims_per_s"], 1),
+                         str(migrants.get((island, g["generation"]), 0)), str(g["pop_size"])] for g in gens]
+                print(_indent(_table(rows, ["gen", "mean", "best", "best id", "wall s", "sims/s", "migr in",
+                                            "pop"])))
+            segs = store.segments()
+            if segs:
+                print("real-swarm segments:")
+                rows = [[str(s["segment"]), _fmt(s["t_start"], 1), _fmt(s["t_end"], 1), _fmt(s["f_real"]),
+                         s["log_path"] or "-"] for s in segs]
+                print(_indent(_table(rows, ["segment", "t start", "t end", "f_real", "log"])))
+    finally:
+        _close(stores)
+    return 0
+
+
+def _indent(text: str) -> str:
+    return "\n".join("  " + line for line in text.splitlines())
+
+
+def cmd_best(args: argparse.Namespace) -> int:
+    from btlang.ast import with_prefix
+    from btlang.parser import parse, to_text
+
+    stores = open_stores(args.run)
+    try:
+        found = [b for s in stores if (b := s.best(args.island, args.generation)) is not None]
+    finally:
+        _close(stores)
+    if not found:
+        where = "" if args.island is None else f" on island {args.island}"
+        where += "" if args.generation is None else f" at generation {args.generation}"
+        raise BtlangError(f"{args.run}: no recorded generation{where}")
+    best = max(found, key=lambda b: -float("inf") if b["best_fitness"] is None else b["best_fitness"])
+    tree = parse(best["tree"], f"{args.run}#{best['id']}")
+    print(f"; best of {args.run}: island {best['island']} generation {best['generation']} "
+          f"id {best['id']} fitness {_fmt(best['best_fitness'])} (mean {_fmt(best['mean'])}, "
+          f"{_fmt(best['n_evals'])} evaluations), operator {best['operator']}")
+    print(to_text(with_prefix(tree) if args.full else tree))
+    return 0
+
+
+def _export_rows(store: RunStore, table: str) -> Iterator[dict]:
+    if table == "population":
+        for r in store.history():
+            r["parents"] = " ".join(str(p) for p in json.loads(r["parents"]))
+            yield r
+    elif table == "individuals":
+        for r in store.all_individuals():
+            r["parents"] = " ".join(str(p) for p in json.loads(r["parents"]))
+            yield r
+    elif table == "generations":
+        for r in store.generations():
+            r["stats"] = json.dumps(r["stats"], sort_keys=True)
+            yield r
+    elif table == "migrations":
+        yield from store.migrations()
+    else:
+        for r in store.segments():
+            r["trees"] = json.dumps(r["trees"])
+            yield r
+
+
+def _write_csv(stores: list[RunStore], table: str, out: TextIO) -> None:
+    writer = csv.DictWriter(out, fieldnames=EXPORT_TABLES[table], extrasaction="ignore", lineterminator="\n")
+    writer.writeheader()
+    for store in stores:
+        writer.writerows(_export_rows(store, table))
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    stores = open_stores(args.run)
+    try:
+        if args.output is None:
+            _write_csv(stores, args.table, sys.stdout)
+            return 0
+        out = Path(args.output)
+        tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
+        try:
+            with open(tmp, "w", encoding="utf-8", newline="") as f:
+                _write_csv(stores, args.table, f)
+            os.replace(tmp, out)
+        except OSError as e:
+            tmp.unlink(missing_ok=True)
+            raise BtlangError(f"{args.output}: cannot write: {e.strerror}") from None
+    finally:
+        _close(stores)
+    print(f"wrote {args.output}", file=sys.stderr)
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    actions = {"list": cmd_list, "show": cmd_show, "best": cmd_best, "export": cmd_export}
+    if args.runs_command is None:
+        raise UsageError("expected an action: list, show RUN, best RUN or export RUN --csv")
+    return actions[args.runs_command](args)

@@ -1,0 +1,99 @@
+"""Every default of the island-model EA and the in-swarm experiment (spec section 5).
+
+One frozen dataclass, ``EAConfig``: the paper's numbers (population 256, elite 64,
+p_replace 0.25, p_crossover 0.5, three mutations at 0.05, tournament size 3, nine
+islands exchanging their fittest, 8 migrants kept per source, a "real" swarm that loads
+each island's fittest tree every 2 minutes of a 16-minute experiment). ``btc evolve``
+overrides fields from its flags; checkpoints and the run store keep ``to_dict()``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields, replace
+
+from btlang.config import DEFAULT_CONTROLLER
+from btlang.errors import BtlangError
+
+
+@dataclass(frozen=True)
+class EAConfig:
+    # --- the islands -----------------------------------------------------------------
+    islands: int = 9
+    pop: int = 256
+    init_depth: int = 6  # Koza's ramped half-and-half, depths 2..init_depth
+    elite: int = 64  # the fittest n_elite go to the next generation unchanged
+    p_replace: float = 0.25  # a non-elite slot is replaced (else copied unchanged)
+    p_crossover: float = 0.5  # a replacement is a crossover of two elite parents (else a random tree)
+    p_mutparam: float = 0.05  # passed to btlang.gp.mutate_params as its p
+    p_mutpoint: float = 0.05  # passed to btlang.gp.mutate_point as its p
+    p_mutsubtree: float = 0.05  # probability that a replacement gets btlang.gp.mutate_subtree
+    subtree_depth: int = 4  # max depth of a subtree grown by subtree mutation
+    tournament: int = 3  # modified tournament size (compares the 95% lower-confidence fitness)
+    lcb_z: float = 1.96  # z of the lower-confidence bound mean - z*sqrt(var/n)
+    size_limit: int = DEFAULT_CONTROLLER.memory_budget_nodes  # hard node limit of an evolved tree
+    budget: int = DEFAULT_CONTROLLER.memory_budget_nodes  # memory budget of the fitness derating
+    # --- migration ---------------------------------------------------------------------
+    migrants: int = 8  # the 8 least fit are replaced by the 8 fittest heard
+    migrant_memory: int = 8  # most recent individuals kept per source island
+    # --- one evaluation ----------------------------------------------------------------
+    robots: int = 9
+    seconds: float = 60.0  # simulated time per evaluation
+    profile: str = "fast"
+    backend: str = "bytecode"
+    arch: str = "cpu"
+    seed: int = 0
+    # --- run length and experiment time -------------------------------------------------
+    generations: int | None = None  # when set, overrides minutes
+    minutes: float = 16.0  # experiment time of a run
+    # Experiment time advances by this much per generation: the paper's measured mean
+    # generation time (84 generations in ~16 min). Deterministic, so resume is exact.
+    seconds_per_generation: float = 12.2
+    # --- the in-swarm ("real") experiment -------------------------------------------------
+    real_swarm: bool = True
+    swap_every: float = 120.0  # seconds of experiment time between controller loads
+    real_profile: str = "reality"
+    real_start: str = "left"
+
+    def __post_init__(self) -> None:
+        checks = [
+            (self.islands >= 1, "islands must be at least 1"),
+            (self.pop >= 2, "pop must be at least 2"),
+            (0 <= self.elite <= self.pop, "elite must be between 0 and pop"),
+            (self.elite >= 1, "elite must be at least 1 (the fittest is kept)"),
+            (0 <= self.migrants <= self.pop, "migrants must be between 0 and pop"),
+            (self.migrant_memory >= 1, "migrant_memory must be at least 1"),
+            (self.tournament >= 1, "tournament size must be at least 1"),
+            (self.init_depth >= 2, "init_depth must be at least 2"),
+            (self.robots >= 1, "robots must be at least 1"),
+            (0 <= self.seed < 2**32, "seed must be in 0..2**32-1"),
+            (self.seconds > 0, "seconds must be positive"),
+            (self.generations is None or self.generations >= 0, "generations must be >= 0"),
+            (self.minutes > 0, "minutes must be positive"),
+            (self.seconds_per_generation > 0, "seconds_per_generation must be positive"),
+            (self.swap_every > 0, "swap_every must be positive"),
+        ]
+        for p in ("p_replace", "p_crossover", "p_mutparam", "p_mutpoint", "p_mutsubtree"):
+            checks.append((0.0 <= getattr(self, p) <= 1.0, f"{p} must be in [0, 1]"))
+        for ok, message in checks:
+            if not ok:
+                raise BtlangError(f"bad evolution setting: {message}")
+
+    @property
+    def total_generations(self) -> int:
+        """Generations in a run: ``generations`` if set, else as many as fit in ``minutes``."""
+        if self.generations is not None:
+            return self.generations
+        return math.ceil(self.minutes * 60.0 / self.seconds_per_generation - 1e-9)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> EAConfig:
+        known = {f.name for f in fields(cls)}
+        return cls(**{k: v for k, v in data.items() if k in known})
+
+    def with_overrides(self, **changes) -> EAConfig:
+        """A copy with the given fields changed; ``None`` values are ignored."""
+        return replace(self, **{k: v for k, v in changes.items() if v is not None})

@@ -1,0 +1,57 @@
+"""Fitness of evolved trees in the swarm simulator (spec sections 4 and 5).
+
+``SimulatorEvaluator`` is the EA's ``evaluate(trees, scenario_ids) -> f_evo`` function:
+each evolved tree runs under the fixed prefix ``(sel avoiding EVOLVED)`` on every robot
+of one simulation of its scenario; the result is
+``runtime.fitness.evo_fitness(f_raw, sum_dx, node_count(evolved), budget)``. The
+simulator is compiled once; a call only uploads the trees (identical trees are uploaded
+once and shared through ``tree_of_sim``). The in-process driver passes ALL islands'
+trees in one call, so one generation is one simulator launch (or a few, when more
+simulations are asked for than ``max_sims``).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from btlang.ast import Node, node_count, with_prefix
+from btlang.evolution.config import EAConfig
+
+
+class SimulatorEvaluator:
+    def __init__(self, config: EAConfig, max_sims: int):
+        from runtime.config import SimConfig
+        from runtime.simulator import Simulator
+
+        self.config = config
+        self.max_sims = int(max_sims)
+        self.sim_config = SimConfig(robots=config.robots, seconds=config.seconds, profile=config.profile)
+        self.simulator = Simulator(self.sim_config, self.max_sims, backend=config.backend, arch=config.arch)
+        self.simulations = 0  # simulations run so far
+        self.seconds = 0.0  # wall time spent in the simulator
+
+    def __call__(self, trees: list[Node], scenario_ids: np.ndarray) -> np.ndarray:
+        from runtime.fitness import evo_fitness
+
+        scenarios = np.asarray(scenario_ids, dtype=np.uint32)
+        if len(trees) != len(scenarios):
+            raise ValueError(f"{len(trees)} trees for {len(scenarios)} scenarios")
+        out = np.empty(len(trees), dtype=np.float64)
+        for lo in range(0, len(trees), self.max_sims):
+            hi = min(lo + self.max_sims, len(trees))
+            out[lo:hi] = self._batch(trees[lo:hi], scenarios[lo:hi], evo_fitness)
+        return out
+
+    def _batch(self, trees: list[Node], scenarios: np.ndarray, evo_fitness) -> np.ndarray:
+        unique: dict[Node, int] = {}
+        tree_of_sim = np.array([unique.setdefault(t, len(unique)) for t in trees], dtype=np.int32)
+        full = [with_prefix(t) for t in unique]
+        start = time.perf_counter()
+        result = self.simulator.evaluate(full, tree_of_sim, scenarios, self.config.seed)
+        self.seconds += time.perf_counter() - start
+        self.simulations += len(trees)
+        counts = np.array([node_count(t) for t in trees], dtype=np.float64)
+        f_evo = evo_fitness(result.f_raw, result.sum_dx, counts, self.config.budget)
+        return np.asarray(f_evo, dtype=np.float64)

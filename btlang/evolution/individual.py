@@ -1,0 +1,91 @@
+"""One member of an island's population: its tree, heritage and fitness statistics.
+
+An individual is identified by an id unique across islands (``island * 10**9 + serial``),
+remembers its parents' ids and the operator that made it (``init``, ``crossover``,
+``random``, ``migrant``, plus applied mutations such as ``crossover+mutparam``), and keeps
+a running mean and sample variance of its fitness (Welford) over every evaluation it got.
+Unchanged individuals keep their id and statistics from one generation to the next.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+from btlang.ast import Node
+from btlang.parser import parse, to_text
+
+ID_STRIDE = 10**9  # id = island * ID_STRIDE + serial
+ONE_LINE = 10**9  # printer width that keeps a tree on one line
+TEXT_CACHE = 1 << 15  # trees whose text is kept (a few generations of nine islands)
+
+
+def make_id(island: int, serial: int) -> int:
+    return island * ID_STRIDE + serial
+
+
+def island_of(individual_id: int) -> int:
+    return individual_id // ID_STRIDE
+
+
+@lru_cache(maxsize=TEXT_CACHE)
+def tree_text(tree: Node) -> str:
+    """The canonical one-line text of a tree (what checkpoints, migrants and the store keep).
+    Cached: an individual's tree is printed every generation by the store, the checkpoint
+    and migration, and trees are immutable."""
+    return to_text(tree, width=ONE_LINE)
+
+
+@dataclass
+class Individual:
+    id: int
+    parents: tuple[int, ...]
+    operator: str
+    tree: Node  # the evolved part, without the (sel avoiding ...) prefix
+    n_evals: int = 0
+    mean: float = 0.0
+    var: float = 0.0  # sample variance (n - 1 denominator); 0 with fewer than two evaluations
+    born: int | None = None  # the generation of the island in which it was made
+
+    def add_evaluation(self, fitness: float) -> None:
+        """Welford's update of the running mean and sample variance."""
+        f = float(fitness)
+        n = self.n_evals + 1
+        m2 = self.var * (self.n_evals - 1) if self.n_evals > 1 else 0.0
+        delta = f - self.mean
+        mean = self.mean + delta / n
+        m2 += delta * (f - mean)
+        self.n_evals, self.mean = n, mean
+        self.var = m2 / (n - 1) if n > 1 else 0.0
+
+    def lower_confidence(self, z: float = 1.96) -> float:
+        """The modified tournament's fitness: mean - z*sqrt(var/n), or half the fitness
+        after a single evaluation (paper section 3.6; for a negative fitness the same
+        penalty, mean - |mean|/2, so one evaluation never looks better than it was);
+        -inf if never evaluated."""
+        if self.n_evals == 0:
+            return -math.inf
+        if self.n_evals == 1:
+            return self.mean - 0.5 * abs(self.mean)  # half the fitness (a penalty also when negative)
+        return self.mean - z * math.sqrt(self.var / self.n_evals)
+
+    @property
+    def lcb95(self) -> float:
+        return self.lower_confidence(1.96)
+
+    @property
+    def origin(self) -> int:
+        """The id this individual descends from unchanged: its source for a migrant, else itself."""
+        return self.parents[0] if self.operator == "migrant" and self.parents else self.id
+
+    def to_json(self) -> dict:
+        return {"id": self.id, "parents": list(self.parents), "operator": self.operator,
+                "tree": tree_text(self.tree), "n_evals": self.n_evals, "mean": self.mean, "var": self.var,
+                "born": self.born}
+
+    @classmethod
+    def from_json(cls, data: dict) -> Individual:
+        return cls(int(data["id"]), tuple(int(p) for p in data["parents"]), str(data["operator"]),
+                   parse(data["tree"], "<checkpoint>"), int(data["n_evals"]), float(data["mean"]),
+                   float(data["var"]), data.get("born"))

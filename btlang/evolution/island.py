@@ -1,0 +1,237 @@
+"""One island of the island-model EA (spec section 5, paper section 3.6).
+
+A generation of an island:
+
+1. every individual of the population gets one fresh evaluation (``record_fitness``,
+   scenarios from ``scenario_ids``), and the population is ranked by mean fitness;
+2. the fittest is broadcast (``broadcast``) and what other islands broadcast is heard
+   (``hear``: the ``migrant_memory`` most recent per source island);
+3. ``migrate``: the ``migrants`` least fit are replaced by the fittest heard individuals
+   not already present (same tree text), which arrive with their statistics;
+4. ``breed``: the ``elite`` fittest pass unchanged; every other slot keeps its individual
+   unchanged or, with ``p_replace``, gets a new one: with ``p_crossover`` the crossover of
+   two elite parents from the modified tournament, else a random tree; then parameter,
+   point and subtree mutation. With the defaults 64 + 0.75*192 = 208 of 256 (81%) are
+   unchanged and are re-evaluated next generation.
+
+``step(evaluate, transport)`` runs all four for a stand-alone island; the in-process driver
+(``btlang.evolution.run``) calls the parts itself so that every island's evaluations go into
+one simulator launch. All randomness comes from the island's own generator, whose state
+is part of ``state()`` so a checkpointed island continues exactly.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from btlang.ast import Node
+from btlang.evolution.config import EAConfig
+from btlang.evolution.individual import Individual, make_id, tree_text
+from btlang.evolution.operators import Operators, gp_operators
+from btlang.evolution.scenarios import scenario_ids
+from btlang.evolution.selection import ranked, tournament
+from btlang.parser import parse
+
+Evaluate = Callable[[list[Node], np.ndarray], np.ndarray]
+
+
+@dataclass
+class GenerationReport:
+    """What one island did in one generation (what the run store records)."""
+
+    island: int
+    generation: int
+    population: list[Individual]  # ranked, after migration, with this generation's statistics
+    best: Individual  # the fittest of the island's own evaluated population (before migrants arrive)
+    mean_fitness: float  # mean of this generation's fresh evaluations
+    max_fitness: float  # largest fresh evaluation
+    migrants_in: list = field(default_factory=list)  # the Migrant objects that were inserted
+    unchanged: int = 0  # individuals that were also in the previous generation
+
+    @property
+    def stats(self) -> dict:
+        return {"mean_fitness": self.mean_fitness, "max_fitness": self.max_fitness,
+                "best_mean": self.best.mean, "best_lcb95": self.best.lcb95, "best_n_evals": self.best.n_evals,
+                "unchanged": self.unchanged, "migrants_in": len(self.migrants_in)}
+
+
+class Island:
+    def __init__(self, index: int, config: EAConfig, rng: np.random.Generator | None = None,
+                 operators: Operators | None = None, seed: int | None = None):
+        self.index = index
+        self.config = config
+        self.seed = config.seed if seed is None else seed
+        self.rng = rng if rng is not None else np.random.default_rng([self.seed, index])
+        self.ops = operators if operators is not None else gp_operators(config)
+        self.generation = 0  # the generation the current population is (to be) evaluated in
+        self.serial = 0
+        self.heard: dict[int, deque] = {}
+        self._previous_ids: set[int] = set()
+        self.population: list[Individual] = []
+        self._last_fresh: np.ndarray = np.zeros(0)
+        self._evaluated_best: Individual | None = None
+
+    # --- population -----------------------------------------------------------------
+    def initialise(self) -> None:
+        trees = self.ops.init(self.rng, self.config.pop)
+        self.population = [self._new(self.ops.fresh_keys(t), (), "init") for t in trees]
+
+    def _new(self, tree: Node, parents: tuple[int, ...], operator: str) -> Individual:
+        ind = Individual(make_id(self.index, self.serial), parents, operator, tree, born=self.generation)
+        self.serial += 1
+        return ind
+
+    @property
+    def best(self) -> Individual:
+        return self.population[0]
+
+    @property
+    def evaluated_best(self) -> Individual:
+        """The fittest of the last evaluation, before migrants arrived (what reports show)."""
+        return self._evaluated_best or self.best
+
+    def trees(self) -> list[Node]:
+        return [ind.tree for ind in self.population]
+
+    def scenario_ids(self) -> np.ndarray:
+        return scenario_ids(self.seed, self.index, self.generation, len(self.population))
+
+    # --- 1. evaluation ------------------------------------------------------------------
+    def record_fitness(self, fitness: Sequence[float] | np.ndarray) -> None:
+        values = np.asarray(fitness, dtype=np.float64)
+        if values.shape != (len(self.population),):
+            raise ValueError(f"island {self.index}: {values.shape} fitness values for "
+                             f"{len(self.population)} individuals")
+        for ind, f in zip(self.population, values, strict=True):
+            ind.add_evaluation(float(f))
+        self._last_fresh = values
+        self.population = ranked(self.population)
+        self._evaluated_best = self.population[0]
+
+    # --- 2. broadcast and hear ------------------------------------------------------------
+    def broadcast(self):
+        """The fittest individual as a ``Migrant`` (what this island publishes)."""
+        from btlang.evolution.transport import Migrant
+
+        b = self.best
+        return Migrant(source_island=self.index, id=b.id, tree_text=tree_text(b.tree), n_evals=b.n_evals,
+                       mean=b.mean, var=b.var, generation=self.generation)
+
+    def hear(self, migrants: Sequence) -> None:
+        for m in migrants:
+            if m.source_island == self.index:
+                continue
+            self.heard.setdefault(int(m.source_island), deque(maxlen=self.config.migrant_memory)).append(m)
+
+    # --- 3. migration ---------------------------------------------------------------------
+    def migrate(self) -> list:
+        """Replace the least fit with the fittest heard individuals; returns the Migrants used."""
+        latest: dict[int, Any] = {}
+        for source in sorted(self.heard):
+            for m in self.heard[source]:
+                latest[int(m.id)] = m  # a later copy carries more evaluations
+        present = {tree_text(ind.tree) for ind in self.population}
+        chosen: list = []
+        for m in sorted(latest.values(), key=lambda m: (-m.mean, -m.n_evals, m.id)):  # fittest first
+            if len(chosen) == self.config.migrants:
+                break
+            if m.tree_text not in present:
+                present.add(m.tree_text)
+                chosen.append(m)
+        if not chosen:
+            return []
+        keep = self.population[: len(self.population) - len(chosen)]
+        arrivals = []
+        for m in chosen:
+            ind = self._new(parse(m.tree_text, "<migrant>"), (int(m.id),), "migrant")
+            ind.n_evals, ind.mean, ind.var = int(m.n_evals), float(m.mean), float(m.var)
+            arrivals.append(ind)
+        self.population = ranked(keep + arrivals)
+        return chosen
+
+    def report(self, migrants_in: list) -> GenerationReport:
+        fresh = self._last_fresh
+        unchanged = sum(1 for ind in self.population if ind.id in self._previous_ids)
+        return GenerationReport(self.index, self.generation, list(self.population), self.evaluated_best,
+                                float(fresh.mean()) if fresh.size else 0.0,
+                                float(fresh.max()) if fresh.size else 0.0, list(migrants_in), unchanged)
+
+    # --- 4. the next generation -----------------------------------------------------------
+    def breed(self) -> None:
+        cfg, rng = self.config, self.rng
+        old = self.population
+        elite = old[: cfg.elite]
+        new = list(elite)
+        for slot in range(len(elite), cfg.pop):
+            if slot < len(old) and rng.random() >= cfg.p_replace:
+                new.append(old[slot])
+            else:
+                new.append(self._replacement(elite))
+        self._previous_ids = {ind.id for ind in old}
+        self.population = new
+        self.generation += 1
+
+    def _replacement(self, elite: list[Individual]) -> Individual:
+        cfg, rng, ops = self.config, self.rng, self.ops
+        if elite and rng.random() < cfg.p_crossover:
+            a = tournament(rng, elite, cfg.tournament, cfg.lcb_z)
+            b = tournament(rng, elite, cfg.tournament, cfg.lcb_z)
+            tree, tags = ops.crossover(rng, a.tree, b.tree), ["crossover"]
+            parents: tuple[int, ...] = (a.id, b.id)
+        else:
+            tree, parents, tags = ops.random(rng), (), ["random"]
+        for name, mutate in (("mutparam", ops.mutparam), ("mutpoint", ops.mutpoint)):
+            changed = mutate(rng, tree)
+            if changed != tree:
+                tree = changed
+                tags.append(name)
+        if rng.random() < cfg.p_mutsubtree:
+            changed = ops.mutsubtree(rng, tree)
+            if changed != tree:
+                tree = changed
+                tags.append("mutsubtree")
+        return self._new(ops.fresh_keys(tree), parents, "+".join(tags))
+
+    # --- stand-alone generation -------------------------------------------------------------
+    def step(self, evaluate: Evaluate, transport=None) -> GenerationReport:
+        """One whole generation: evaluate, rank, broadcast/hear, migrate, report, breed."""
+        if not self.population:
+            self.initialise()
+        self.record_fitness(evaluate(self.trees(), self.scenario_ids()))
+        if transport is not None:
+            transport.publish(self.broadcast())
+            self.hear(transport.receive())
+        report = self.report(self.migrate())
+        self.breed()
+        return report
+
+    # --- checkpoint ---------------------------------------------------------------------------
+    def state(self) -> dict:
+        return {
+            "index": self.index, "seed": self.seed, "generation": self.generation, "serial": self.serial,
+            "rng": self.rng.bit_generator.state,
+            "population": [ind.to_json() for ind in self.population],
+            "previous_ids": sorted(self._previous_ids),
+            "heard": {str(s): [m.to_json() for m in q] for s, q in sorted(self.heard.items())},
+        }
+
+    @classmethod
+    def from_state(cls, state: dict, config: EAConfig, operators: Operators | None = None) -> Island:
+        from btlang.evolution.transport import Migrant
+
+        island = cls(int(state["index"]), config, operators=operators, seed=int(state["seed"]))
+        island.rng.bit_generator.state = state["rng"]
+        island.generation = int(state["generation"])
+        island.serial = int(state["serial"])
+        island.population = [Individual.from_json(d) for d in state["population"]]
+        island._previous_ids = {int(i) for i in state["previous_ids"]}
+        for source, items in state["heard"].items():
+            q: deque = deque(maxlen=config.migrant_memory)
+            q.extend(Migrant.from_json(x) for x in items)
+            island.heard[int(source)] = q
+        return island

@@ -1,0 +1,271 @@
+"""The in-process island-model run: islands, migration, real swarm, store, checkpoints.
+
+One generation of ``Evolution.step()``:
+
+1. every island's population is evaluated in ONE call of the evaluator (one simulator
+   launch for all islands; scenario ids from (seed, island, generation, slot));
+2. each island ranks its population and publishes its fittest on the in-process hub,
+   then every island hears what the others published and migrates;
+3. each island's generation is recorded in the run store (one transaction each);
+4. each island breeds its next population; experiment time advances by
+   ``seconds_per_generation``; when it passes a swap time the real swarm runs a segment;
+5. a checkpoint (``DIR/checkpoint.json``: every island's population, statistics, heard
+   migrants and RNG state, the real swarm's segments, counters) is written atomically.
+
+A run resumed from the checkpoint continues exactly as the uninterrupted run would have:
+every random draw comes from the islands' saved generators or from counter-based hashes.
+A generation that a crash interrupted is redone and re-recorded (the store replaces it).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from btlang.errors import BtlangError
+from btlang.evolution.config import EAConfig
+from btlang.evolution.individual import Individual
+from btlang.evolution.island import Evaluate, GenerationReport, Island
+from btlang.evolution.operators import Operators
+from btlang.evolution.realswarm import RealSwarm, Segment, segment_starts
+
+CHECKPOINT = "checkpoint.json"
+CHECKPOINT_FORMAT = 1
+
+
+@dataclass
+class GenerationSummary:
+    generation: int
+    experiment_time: float  # seconds of experiment time at the end of this generation
+    wall_seconds: float
+    simulations: int
+    mean: list[float]  # per island: mean of this generation's fresh evaluations
+    best: list[float]  # per island: the fittest individual's mean fitness
+    segments: list[Segment] = field(default_factory=list)
+    eval_seconds: float = 0.0  # wall time of the evaluations (and migration) alone
+
+    @property
+    def ea_fitness(self) -> float:
+        """The EA's fitness as the paper reports it (Table 2, Fig. 2a): the mean over islands
+        of each island's fittest individual's mean fitness."""
+        return float(np.mean(self.best)) if self.best else float("nan")
+
+    @property
+    def population_mean(self) -> float:
+        """Mean of this generation's fresh evaluations over all islands."""
+        return float(np.mean(self.mean)) if self.mean else float("nan")
+
+    @property
+    def sims_per_second(self) -> float:
+        wall = self.eval_seconds or self.wall_seconds
+        return self.simulations / wall if wall > 0 else 0.0
+
+    def to_json(self) -> dict:
+        return {"generation": self.generation, "experiment_time": self.experiment_time,
+                "wall_seconds": self.wall_seconds, "eval_seconds": self.eval_seconds,
+                "simulations": self.simulations, "mean": self.mean, "best": self.best}
+
+    @classmethod
+    def from_json(cls, d: dict) -> GenerationSummary:
+        return cls(int(d["generation"]), float(d["experiment_time"]), float(d["wall_seconds"]),
+                   int(d["simulations"]), [float(x) for x in d["mean"]], [float(x) for x in d["best"]],
+                   eval_seconds=float(d.get("eval_seconds", 0.0)))
+
+
+def write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "w", encoding="utf-8") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+class Evolution:
+    """Islands evolving together in one process (see the module docstring)."""
+
+    def __init__(self, config: EAConfig, evaluate: Evaluate, islands: list[Island], *, out_dir=None,
+                 store=None, real_swarm: RealSwarm | None = None, generation: int = 0,
+                 history: list[GenerationSummary] | None = None):
+        from btlang.evolution.transport import InProcessHub, InProcessTransport
+
+        self.config = config
+        self.evaluate = evaluate
+        self.islands = islands
+        self.out_dir = Path(out_dir) if out_dir is not None else None
+        self.store = store
+        self.real_swarm = real_swarm
+        self.generation = generation  # generations completed
+        self.history = history or []
+        self.hub = InProcessHub()
+        self.transports = [InProcessTransport(self.hub, isl.index) for isl in islands]
+        self._starts = segment_starts(config) if real_swarm is not None else []
+
+    # --- construction -----------------------------------------------------------------
+    @classmethod
+    def new(cls, config: EAConfig, evaluate: Evaluate | None = None, *, out_dir=None, store=None,
+            operators: Operators | None = None) -> Evolution:
+        islands = [Island(k, config, operators=operators) for k in range(config.islands)]
+        for isl in islands:
+            isl.initialise()
+        evaluate = evaluate or _default_evaluator(config)
+        real = _real_swarm(config, store)
+        if store is not None:
+            for isl in islands:
+                store.add_island(isl.index)
+        evo = cls(config, evaluate, islands, out_dir=out_dir, store=store, real_swarm=real)
+        if evo.out_dir is not None:
+            evo.checkpoint()
+        return evo
+
+    @classmethod
+    def resume(cls, out_dir, evaluate: Evaluate | None = None, *, store=None,
+               operators: Operators | None = None, **overrides) -> Evolution:
+        """Continue the run checkpointed in ``out_dir``; ``overrides`` may only change how long it runs."""
+        path = Path(out_dir) / CHECKPOINT
+        try:
+            state = json.loads(path.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise BtlangError(f"{out_dir}: no checkpoint here (expected {path})") from None
+        except (OSError, ValueError) as e:
+            raise BtlangError(f"{path}: unreadable checkpoint: {e}") from None
+        if state.get("format") != CHECKPOINT_FORMAT:
+            found = state.get("format")
+            raise BtlangError(f"{path}: checkpoint format {found}, expected {CHECKPOINT_FORMAT}")
+        config = EAConfig.from_dict(state["config"])
+        allowed = {"generations", "minutes"}
+        bad = sorted(k for k, v in overrides.items() if v is not None and k not in allowed)
+        if bad:
+            raise BtlangError(f"a resumed run keeps its own settings; cannot change {', '.join(bad)}")
+        if overrides.get("minutes") is not None and overrides.get("generations") is None:
+            overrides["generations"] = None
+            config = replace(config, generations=None)
+        config = config.with_overrides(**overrides)
+        islands = [Island.from_state(s, config, operators) for s in state["islands"]]
+        evaluate = evaluate or _default_evaluator(config)
+        real = _real_swarm(config, store)
+        if real is not None:
+            real.replay([Segment.from_json(s) for s in state["segments"]])
+        history = [GenerationSummary.from_json(h) for h in state["history"]]
+        return cls(config, evaluate, islands, out_dir=out_dir, store=store, real_swarm=real,
+                   generation=int(state["generation"]), history=history)
+
+    # --- one generation -------------------------------------------------------------------
+    @property
+    def done(self) -> bool:
+        return self.generation >= self.config.total_generations
+
+    def step(self) -> GenerationSummary:
+        start = time.perf_counter()
+        cfg = self.config
+        trees = [t for isl in self.islands for t in isl.trees()]
+        scenarios = np.concatenate([isl.scenario_ids() for isl in self.islands])
+        fitness = np.asarray(self.evaluate(trees, scenarios), dtype=np.float64)
+        lo = 0
+        for isl in self.islands:
+            n = len(isl.population)
+            isl.record_fitness(fitness[lo: lo + n])
+            lo += n
+        for isl, tr in zip(self.islands, self.transports, strict=True):
+            tr.publish(isl.broadcast())
+        reports: list[GenerationReport] = []
+        for isl, tr in zip(self.islands, self.transports, strict=True):
+            isl.hear(tr.receive())
+            reports.append(isl.report(isl.migrate()))
+        wall = time.perf_counter() - start
+        for rep in reports:
+            self._record(rep, wall, len(trees) / wall if wall > 0 else 0.0)
+        for isl in self.islands:
+            isl.breed()
+        self.generation += 1
+        t_before = (self.generation - 1) * cfg.seconds_per_generation
+        t_now = self.generation * cfg.seconds_per_generation
+        segments = []
+        for t in self._starts:
+            if t_before < t <= t_now and self.real_swarm is not None:
+                seg = self.real_swarm.run_segment(t, [isl.best.tree for isl in self.islands])
+                segments.append(seg)
+                if self.store is not None:
+                    self.store.record_segment(seg.segment, seg.t_start, seg.t_end, seg.f_real, seg.trees,
+                                              seg.log_path)
+        summary = GenerationSummary(self.generation - 1, t_now, time.perf_counter() - start, len(trees),
+                                    [r.mean_fitness for r in reports], [r.best.mean for r in reports],
+                                    segments, eval_seconds=wall)
+        self.history.append(summary)
+        if self.out_dir is not None:
+            self.checkpoint()
+        return summary
+
+    def _record(self, rep: GenerationReport, wall: float, sims_per_s: float) -> None:
+        if self.store is None:
+            return
+        stats = dict(rep.stats, best_fitness=rep.best.mean, wall_time=wall, sims_per_s=sims_per_s)
+        self.store.record_generation(rep.island, rep.generation, rep.population, rep.best.id,
+                                     rep.migrants_in, stats)
+
+    def run(self, progress: Callable[[GenerationSummary], None] | None = None,
+            should_stop: Callable[[], bool] | None = None) -> None:
+        while not self.done and not (should_stop and should_stop()):
+            summary = self.step()
+            if progress is not None:
+                progress(summary)
+
+    # --- results ----------------------------------------------------------------------------
+    def fittest(self) -> Individual:
+        """The overall result: across islands, the individual with the highest 95%
+        lower-confidence fitness (so a lucky single evaluation does not win)."""
+        everyone = [ind for isl in self.islands for ind in isl.population if ind.n_evals > 0]
+        if not everyone:
+            return self.islands[0].population[0]
+        return max(everyone, key=lambda i: (i.lcb95, i.mean, -i.id))
+
+    @property
+    def segments(self) -> list[Segment]:
+        return self.real_swarm.segments if self.real_swarm is not None else []
+
+    # --- checkpoint ----------------------------------------------------------------------------
+    def state(self) -> dict:
+        for isl, tr in zip(self.islands, self.transports, strict=True):
+            isl.hear(tr.receive())  # nothing is left pending in the hub
+        return {
+            "format": CHECKPOINT_FORMAT,
+            "config": self.config.to_dict(),
+            "generation": self.generation,
+            "islands": [isl.state() for isl in self.islands],
+            "segments": [s.to_json() for s in self.segments],
+            "history": [h.to_json() for h in self.history],
+        }
+
+    def checkpoint(self) -> None:
+        assert self.out_dir is not None
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        write_atomic(self.out_dir / CHECKPOINT, json.dumps(self.state()))
+
+
+def _default_evaluator(config: EAConfig) -> Evaluate:
+    from btlang.evolution.evaluator import SimulatorEvaluator
+
+    return SimulatorEvaluator(config, max_sims=config.islands * config.pop)
+
+
+def _real_swarm(config: EAConfig, store) -> RealSwarm | None:
+    if not config.real_swarm:
+        return None
+    log_dir = store.logs_dir if store is not None else None
+    return RealSwarm(config, log_dir)
+
+
+def run_islands(config: EAConfig, evaluate: Evaluate | None = None, *, generations: int | None = None,
+                operators: Operators | None = None) -> Evolution:
+    """Run an in-process island model without a store or checkpoints (for scripts and tests)."""
+    if generations is not None:
+        config = config.with_overrides(generations=generations)
+    evo = Evolution.new(config, evaluate, operators=operators)
+    evo.run()
+    return evo

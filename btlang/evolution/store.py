@@ -1,0 +1,589 @@
+"""The run store: one SQLite database per evolution run (``DIR/run.sqlite``).
+
+Pipeline stage: evolution writes here after every generation; ``btc runs``, the
+analysis tools and ``btc evolve --resume`` read it back. The whole history is
+queryable: every individual (parents, operator, tree text; inserted once), every
+island's population at every generation with its fitness statistics, the
+migrations, and the in-swarm experiment's real-swarm segments. Trajectory logs
+are files next to the database (``DIR/logs/``).
+
+A generation is written as ONE transaction (``BEGIN IMMEDIATE`` ... ``COMMIT``
+in WAL mode), so a crash, even ``kill -9``, never leaves a half-written
+generation: after reopening, a generation is either wholly there or absent.
+The schema is described in ``docs/store.md``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import socket
+import sqlite3
+import threading
+from collections.abc import Iterable, Iterator
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+from btlang.errors import BtlangError
+
+DB_NAME = "run.sqlite"
+LOGS_DIR = "logs"
+SCHEMA_VERSION = 1
+REMOTE_OPERATOR = "remote"  # an individual known here only as a migrant heard from another island
+BUSY_TIMEOUT_MS = 10_000  # readers (btc runs) may overlap a writer
+
+SCHEMA = """
+CREATE TABLE schema_version (version INTEGER NOT NULL);
+CREATE TABLE runs (
+    id INTEGER PRIMARY KEY CHECK (id = 1),
+    config TEXT NOT NULL,
+    seed INTEGER,
+    started TEXT NOT NULL,
+    updated TEXT NOT NULL,
+    status TEXT NOT NULL
+);
+CREATE TABLE islands (
+    island INTEGER PRIMARY KEY,
+    host TEXT NOT NULL,
+    joined TEXT NOT NULL
+);
+CREATE TABLE individuals (
+    id INTEGER PRIMARY KEY,
+    island INTEGER NOT NULL,
+    born_generation INTEGER,
+    parents TEXT NOT NULL,
+    operator TEXT NOT NULL,
+    tree TEXT NOT NULL
+);
+CREATE TABLE generations (
+    island INTEGER NOT NULL,
+    generation INTEGER NOT NULL,
+    best_id INTEGER,
+    mean_fitness REAL,
+    best_fitness REAL,
+    wall_time REAL,
+    sims_per_s REAL,
+    pop_size INTEGER NOT NULL,
+    stats TEXT NOT NULL,
+    recorded TEXT NOT NULL,
+    PRIMARY KEY (island, generation)
+);
+CREATE TABLE population (
+    island INTEGER NOT NULL,
+    generation INTEGER NOT NULL,
+    slot INTEGER NOT NULL,
+    individual_id INTEGER NOT NULL REFERENCES individuals(id),
+    n_evals INTEGER NOT NULL,
+    mean REAL,
+    var REAL,
+    PRIMARY KEY (island, generation, slot)
+);
+CREATE INDEX population_by_individual ON population (individual_id);
+CREATE TABLE migrations (
+    generation INTEGER NOT NULL,
+    to_island INTEGER NOT NULL,
+    from_island INTEGER NOT NULL,
+    individual_id INTEGER NOT NULL,
+    source_generation INTEGER,
+    n_evals INTEGER,
+    mean REAL,
+    var REAL
+);
+CREATE INDEX migrations_by_generation ON migrations (to_island, generation);
+CREATE TABLE segments (
+    segment INTEGER PRIMARY KEY,
+    t_start REAL NOT NULL,
+    t_end REAL NOT NULL,
+    f_real REAL,
+    trees TEXT NOT NULL,
+    log_path TEXT
+);
+CREATE TABLE checkpoints (
+    island INTEGER NOT NULL,
+    generation INTEGER NOT NULL,
+    state BLOB NOT NULL,
+    PRIMARY KEY (island, generation)
+);
+"""
+
+# An individual of a recorded population is inserted once; if a migrant placeholder
+# ("remote") came first (the source island records after the island it migrated to), the
+# real row replaces the placeholder.
+INSERT_INDIVIDUAL = (
+    "INSERT INTO individuals (id, island, born_generation, parents, operator, tree) "
+    "VALUES (?, ?, ?, ?, ?, ?) ON CONFLICT(id) DO UPDATE SET island = excluded.island, "
+    "born_generation = excluded.born_generation, parents = excluded.parents, "
+    "operator = excluded.operator, tree = excluded.tree "
+    f"WHERE individuals.operator = '{REMOTE_OPERATOR}'"
+)
+INSERT_REMOTE = (
+    "INSERT OR IGNORE INTO individuals (id, island, born_generation, parents, operator, tree) "
+    "VALUES (?, ?, NULL, '[]', ?, ?)"
+)
+# Stats keys that get their own column in `generations`; the rest go to its JSON column.
+STAT_COLUMNS = ("mean_fitness", "best_fitness", "wall_time", "sims_per_s")
+
+
+class StoreError(BtlangError):
+    """A run store that is missing, corrupt, of another schema version, or misused."""
+
+
+def _now() -> str:
+    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+
+
+def _real(x: Any) -> float | None:
+    """A finite float for SQLite, or None (NaN/inf/None are stored as NULL)."""
+    if x is None:
+        return None
+    f = float(x)
+    return f if math.isfinite(f) else None
+
+
+def _tree_text(tree: Any) -> str:
+    if isinstance(tree, str):
+        return tree
+    from btlang.evolution.individual import tree_text
+
+    return tree_text(tree)
+
+
+def _born(ind: Any, recorded_at: int) -> int:
+    """The generation an individual was born in: its own ``born``/``born_generation``
+    attribute if it has one, else the generation it is first recorded in."""
+    for name in ("born", "born_generation"):
+        value = getattr(ind, name, None)
+        if value is not None:
+            return int(value)
+    return recorded_at
+
+
+def db_path(run: str | os.PathLike[str]) -> Path:
+    """The database of RUN: RUN itself if it is a file, else RUN/run.sqlite."""
+    p = Path(run)
+    return p if p.is_file() else p / DB_NAME
+
+
+def find_runs(folder: str | os.PathLike[str], max_depth: int = 3) -> list[Path]:
+    """Run directories (those holding run.sqlite) under ``folder``, sorted."""
+    root = Path(folder)
+    found: list[Path] = []
+
+    def walk(d: Path, level: int) -> None:
+        if (d / DB_NAME).is_file():
+            found.append(d)
+        if level >= max_depth:
+            return
+        try:
+            subdirs = sorted(c for c in d.iterdir() if c.is_dir() and not c.name.startswith("."))
+        except OSError:
+            return
+        for c in subdirs:
+            walk(c, level + 1)
+
+    walk(root, 0)
+    return found
+
+
+class RunStore:
+    """One run's database. Create with ``RunStore.create``, reopen with ``RunStore.open``."""
+
+    def __init__(self, directory: Path, conn: sqlite3.Connection):
+        self.directory = directory
+        self._conn = conn
+        self._lock = threading.Lock()
+        self._known_ids: set[int] = set()  # individuals this process has seen committed
+
+    # ---- opening -------------------------------------------------------------------------
+
+    @staticmethod
+    def _connect(path: Path) -> sqlite3.Connection:
+        conn = sqlite3.connect(str(path), isolation_level=None, check_same_thread=False)
+        conn.row_factory = sqlite3.Row
+        conn.execute(f"PRAGMA busy_timeout = {BUSY_TIMEOUT_MS}")
+        conn.execute("PRAGMA journal_mode = WAL")
+        conn.execute("PRAGMA synchronous = NORMAL")
+        conn.execute("PRAGMA foreign_keys = ON")
+        return conn
+
+    @classmethod
+    def create(cls, directory: str | os.PathLike[str], config: dict) -> RunStore:
+        """A new run in ``directory`` (created if needed) with its config (a JSON object)."""
+        d = Path(directory)
+        path = d / DB_NAME
+        if path.exists():
+            raise StoreError(f"{path}: a run store already exists (open it, or resume the run)")
+        try:
+            config_text = json.dumps(config, sort_keys=True)
+        except (TypeError, ValueError) as e:
+            raise StoreError(f"run config is not JSON-serialisable: {e}") from None
+        try:
+            d.mkdir(parents=True, exist_ok=True)
+            (d / LOGS_DIR).mkdir(exist_ok=True)
+        except OSError as e:
+            raise StoreError(f"{d}: cannot create run directory: {e.strerror}") from None
+        # Build the schema in a temporary file, then move it into place: a crash
+        # during creation never leaves a half-made run.sqlite.
+        tmp = d / f".{DB_NAME}.{os.getpid()}.tmp"
+        tmp.unlink(missing_ok=True)
+        conn = sqlite3.connect(str(tmp), isolation_level=None)
+        try:
+            conn.executescript("BEGIN;" + SCHEMA + "COMMIT;")
+            now = _now()
+            seed = config.get("seed") if isinstance(config, dict) else None
+            conn.execute("INSERT INTO schema_version VALUES (?)", (SCHEMA_VERSION,))
+            conn.execute(
+                "INSERT INTO runs (id, config, seed, started, updated, status) VALUES (1, ?, ?, ?, ?, ?)",
+                (config_text, int(seed) if isinstance(seed, int) else None, now, now, "running"),
+            )
+        finally:
+            conn.close()
+        os.replace(tmp, path)
+        return cls(d, cls._connect(path))
+
+    @classmethod
+    def open(cls, directory: str | os.PathLike[str]) -> RunStore:
+        """An existing run (``directory`` or its run.sqlite)."""
+        path = db_path(directory)
+        if not path.is_file():
+            raise StoreError(f"{directory}: no run store here (expected {path})")
+        try:
+            conn = cls._connect(path)
+            row = conn.execute("SELECT version FROM schema_version").fetchone()
+        except sqlite3.DatabaseError as e:
+            raise StoreError(f"{path}: not a readable run store: {e}") from None
+        if row is None or row[0] != SCHEMA_VERSION:
+            conn.close()
+            found = None if row is None else row[0]
+            raise StoreError(f"{path}: schema version {found}, this btlang reads {SCHEMA_VERSION}")
+        return cls(path.parent, conn)
+
+    def close(self, status: str | None = "finished") -> None:
+        """Close the store; ``status`` (default "finished") is written to the run first.
+        Pass ``status=None`` to leave it unchanged (e.g. a read-only query)."""
+        if self._conn is None:
+            return
+        if status is not None:
+            self.set_status(status)
+        self._conn.close()
+        self._conn = None  # type: ignore[assignment]
+
+    def __enter__(self) -> RunStore:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        self.close("finished" if exc_type is None else "interrupted")
+
+    @property
+    def logs_dir(self) -> Path:
+        d = self.directory / LOGS_DIR
+        d.mkdir(exist_ok=True)
+        return d
+
+    # ---- writing -------------------------------------------------------------------------
+
+    def _transaction(self) -> _Transaction:
+        return _Transaction(self._conn, self._lock)
+
+    def set_status(self, status: str) -> None:
+        with self._transaction() as c:
+            c.execute("UPDATE runs SET status = ?, updated = ? WHERE id = 1", (status, _now()))
+
+    def add_island(self, island: int, host: str | None = None) -> None:
+        """Register an island (idempotent; a restarted island updates its host)."""
+        host = host or socket.gethostname()
+        with self._transaction() as c:
+            c.execute(
+                "INSERT INTO islands (island, host, joined) VALUES (?, ?, ?) "
+                "ON CONFLICT(island) DO UPDATE SET host = excluded.host",
+                (int(island), str(host), _now()),
+            )
+
+    def record_generation(
+        self,
+        island: int,
+        generation: int,
+        population: Iterable[Any],
+        best_id: int | None,
+        migrants_in: Iterable[Any] = (),
+        stats: dict | None = None,
+        checkpoint: bytes | str | None = None,
+    ) -> None:
+        """Write one island's generation as ONE transaction.
+
+        ``population``: Individuals (id, parents, operator, tree, n_evals, mean, var,
+        optionally born/born_generation). New individuals are inserted once.
+        ``migrants_in``: the ``Migrant``s that entered the population this generation.
+        ``stats``: mean_fitness, best_fitness, wall_time, sims_per_s (columns; mean and best
+        default to the population's mean of means and the best individual's mean) plus any
+        other JSON values. ``checkpoint``: optional opaque resume state, kept with the
+        generation (see ``load_checkpoint``). Recording a generation that is already there
+        replaces it (a resumed run redoing the generation a crash interrupted).
+        """
+        island, generation = int(island), int(generation)
+        stats = dict(stats or {})
+        new_ids: set[int] = set()
+        rows: list[tuple] = []
+        with self._transaction() as c:
+            for table in ("population", "generations", "checkpoints"):
+                c.execute(f"DELETE FROM {table} WHERE island = ? AND generation = ?", (island, generation))
+            c.execute("DELETE FROM migrations WHERE to_island = ? AND generation = ?", (island, generation))
+            means: list[float] = []
+            best_mean: float | None = None
+            pop_size = 0
+            for slot, ind in enumerate(population):
+                ind_id = int(ind.id)
+                if ind_id not in self._known_ids and ind_id not in new_ids:  # printing trees is costly
+                    c.execute(
+                        INSERT_INDIVIDUAL,
+                        (ind_id, island, _born(ind, generation), json.dumps([int(p) for p in ind.parents]),
+                         str(ind.operator), _tree_text(ind.tree)),
+                    )
+                    new_ids.add(ind_id)
+                mean = _real(ind.mean)
+                rows.append((island, generation, slot, ind_id, int(ind.n_evals), mean, _real(ind.var)))
+                if mean is not None:
+                    means.append(mean)
+                if best_id is not None and ind_id == int(best_id):
+                    best_mean = mean
+                pop_size += 1
+            c.executemany(
+                "INSERT INTO population (island, generation, slot, individual_id, n_evals, mean, var) "
+                "VALUES (?, ?, ?, ?, ?, ?, ?)", rows)
+            for m in migrants_in:
+                c.execute(INSERT_REMOTE, (int(m.id), int(m.source_island), REMOTE_OPERATOR, str(m.tree_text)))
+                c.execute(
+                    "INSERT INTO migrations (generation, to_island, from_island, individual_id, "
+                    "source_generation, n_evals, mean, var) VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+                    (generation, island, int(m.source_island), int(m.id), int(m.generation),
+                     int(m.n_evals), _real(m.mean), _real(m.var)),
+                )
+            stats.setdefault("mean_fitness", sum(means) / len(means) if means else None)
+            stats.setdefault("best_fitness", best_mean)
+            extra = {k: v for k, v in stats.items() if k not in STAT_COLUMNS}
+            try:
+                extra_text = json.dumps(extra, sort_keys=True, default=float)
+            except (TypeError, ValueError) as e:
+                raise StoreError(f"generation stats are not JSON-serialisable: {e}") from None
+            c.execute(
+                "INSERT INTO generations (island, generation, best_id, mean_fitness, best_fitness, "
+                "wall_time, sims_per_s, pop_size, stats, recorded) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                (island, generation, None if best_id is None else int(best_id),
+                 *(_real(stats.get(k)) for k in STAT_COLUMNS), pop_size, extra_text, _now()),
+            )
+            if checkpoint is not None:
+                blob = checkpoint.encode() if isinstance(checkpoint, str) else bytes(checkpoint)
+                c.execute("INSERT INTO checkpoints (island, generation, state) VALUES (?, ?, ?)",
+                          (island, generation, blob))
+                # Keep only the newest checkpoint per island: resume needs no other.
+                c.execute("DELETE FROM checkpoints WHERE island = ? AND generation < ?", (island, generation))
+            c.execute("UPDATE runs SET updated = ? WHERE id = 1", (_now(),))
+        self._known_ids |= new_ids  # only once committed
+
+    def record_segment(
+        self,
+        segment: int,
+        t_start: float,
+        t_end: float,
+        f_real: float | None,
+        tree_texts: Iterable[str],
+        log_path: str | os.PathLike[str] | None = None,
+    ) -> None:
+        """One real-swarm segment of the in-swarm experiment (replaces a re-recorded one).
+        ``log_path`` is stored relative to the run directory when it lies inside it."""
+        rel: str | None = None
+        if log_path is not None:
+            p = Path(log_path)
+            try:
+                rel = str(p.resolve().relative_to(self.directory.resolve()))
+            except ValueError:
+                rel = str(p)
+        trees = json.dumps([str(t) for t in tree_texts])
+        with self._transaction() as c:
+            c.execute(
+                "INSERT OR REPLACE INTO segments (segment, t_start, t_end, f_real, trees, log_path) "
+                "VALUES (?, ?, ?, ?, ?, ?)",
+                (int(segment), float(t_start), float(t_end), _real(f_real), trees, rel),
+            )
+
+    # ---- reading -------------------------------------------------------------------------
+
+    def _rows(self, sql: str, params: tuple = ()) -> list[sqlite3.Row]:
+        with self._lock:
+            return self._conn.execute(sql, params).fetchall()
+
+    def info(self) -> dict[str, Any]:
+        run = self._rows("SELECT * FROM runs WHERE id = 1")[0]
+        counts = {
+            name: self._rows(f"SELECT COUNT(*) FROM {name}")[0][0]
+            for name in ("islands", "generations", "individuals", "migrations", "segments")
+        }
+        return {
+            "directory": str(self.directory),
+            "config": json.loads(run["config"]),
+            "seed": run["seed"],
+            "started": run["started"],
+            "updated": run["updated"],
+            "status": run["status"],
+            "schema_version": SCHEMA_VERSION,
+            **counts,
+        }
+
+    @property
+    def config(self) -> dict:
+        return json.loads(self._rows("SELECT config FROM runs WHERE id = 1")[0][0])
+
+    def islands(self) -> list[dict[str, Any]]:
+        return [dict(r) for r in self._rows("SELECT * FROM islands ORDER BY island")]
+
+    def island_ids(self) -> list[int]:
+        """Islands that are registered or have recorded a generation."""
+        rows = self._rows("SELECT island FROM islands UNION SELECT island FROM generations ORDER BY 1")
+        return [r[0] for r in rows]
+
+    def last_generation(self, island: int) -> int | None:
+        row = self._rows("SELECT MAX(generation) FROM generations WHERE island = ?", (int(island),))[0]
+        return row[0]
+
+    def generations(self, island: int | None = None) -> list[dict[str, Any]]:
+        sql = "SELECT * FROM generations"
+        params: tuple = ()
+        if island is not None:
+            sql += " WHERE island = ?"
+            params = (int(island),)
+        rows = self._rows(sql + " ORDER BY island, generation", params)
+        out = []
+        for r in rows:
+            d = dict(r)
+            d["stats"] = json.loads(d["stats"])
+            out.append(d)
+        return out
+
+    def population(self, island: int, generation: int | None = None) -> list[dict[str, Any]]:
+        """An island's population at ``generation`` (default: its last), in slot order:
+        id, parents, operator, tree (text), born_generation, n_evals, mean, var."""
+        if generation is None:
+            generation = self.last_generation(island)
+            if generation is None:
+                return []
+        rows = self._rows(
+            "SELECT p.slot, p.individual_id AS id, i.parents, i.operator, i.tree, i.born_generation, "
+            "i.island AS origin_island, p.n_evals, p.mean, p.var FROM population p "
+            "JOIN individuals i ON i.id = p.individual_id "
+            "WHERE p.island = ? AND p.generation = ? ORDER BY p.slot",
+            (int(island), int(generation)),
+        )
+        return [dict(r, parents=json.loads(r["parents"])) for r in rows]
+
+    def individual(self, ind_id: int) -> dict[str, Any] | None:
+        rows = self._rows("SELECT * FROM individuals WHERE id = ?", (int(ind_id),))
+        return dict(rows[0], parents=json.loads(rows[0]["parents"])) if rows else None
+
+    def migrations(self, island: int | None = None) -> list[dict[str, Any]]:
+        sql = "SELECT * FROM migrations"
+        params: tuple = ()
+        if island is not None:
+            sql += " WHERE to_island = ?"
+            params = (int(island),)
+        return [dict(r) for r in self._rows(sql + " ORDER BY to_island, generation, rowid", params)]
+
+    def segments(self) -> list[dict[str, Any]]:
+        rows = self._rows("SELECT * FROM segments ORDER BY segment")
+        return [dict(r, trees=json.loads(r["trees"])) for r in rows]
+
+    def best(self, island: int | None = None, generation: int | None = None) -> dict[str, Any] | None:
+        """The fittest recorded individual: the ``best_id`` of ``island`` at ``generation``
+        (default: each island's last generation), the highest best_fitness across islands
+        when ``island`` is None. Returns the individual's row plus island, generation,
+        n_evals, mean, var; None if nothing matches."""
+        where, params = [], []
+        if island is not None:
+            where.append("g.island = ?")
+            params.append(int(island))
+        if generation is not None:
+            where.append("g.generation = ?")
+            params.append(int(generation))
+        else:
+            where.append("g.generation = (SELECT MAX(generation) FROM generations h "
+                         "WHERE h.island = g.island)")
+        rows = self._rows(
+            "SELECT g.island, g.generation, g.best_id AS id, g.best_fitness, i.tree, i.parents, i.operator, "
+            "i.born_generation, p.n_evals, p.mean, p.var FROM generations g "
+            "JOIN individuals i ON i.id = g.best_id "
+            "LEFT JOIN population p ON p.island = g.island AND p.generation = g.generation "
+            "AND p.individual_id = g.best_id "
+            "WHERE " + " AND ".join(where) +
+            " ORDER BY g.best_fitness IS NULL, g.best_fitness DESC, g.island LIMIT 1",
+            tuple(params),
+        )
+        return dict(rows[0], parents=json.loads(rows[0]["parents"])) if rows else None
+
+    def history(self) -> Iterator[dict[str, Any]]:
+        """Every population entry joined with its individual, in island/generation/slot order.
+        Streams from the database (a full run is hundreds of thousands of rows)."""
+        cur = self._conn.execute(
+            "SELECT p.island, p.generation, p.slot, p.individual_id, p.n_evals, p.mean, p.var, "
+            "i.island AS origin_island, i.born_generation, i.operator, i.parents, i.tree "
+            "FROM population p JOIN individuals i ON i.id = p.individual_id "
+            "ORDER BY p.island, p.generation, p.slot"
+        )
+        for r in cur:
+            yield dict(r)
+
+    def all_individuals(self) -> Iterator[dict[str, Any]]:
+        """Every individual once (id order), streamed."""
+        for r in self._conn.execute("SELECT * FROM individuals ORDER BY id"):
+            yield dict(r)
+
+    def load_checkpoint(self, island: int) -> tuple[int, bytes] | None:
+        """(generation, state) of the island's newest checkpoint, or None."""
+        rows = self._rows(
+            "SELECT generation, state FROM checkpoints WHERE island = ? ORDER BY generation DESC LIMIT 1",
+            (int(island),),
+        )
+        return (rows[0][0], bytes(rows[0][1])) if rows else None
+
+    def integrity_problems(self) -> list[str]:
+        """Empty when the database is sound and every recorded generation is whole."""
+        problems = [r[0] for r in self._rows("PRAGMA integrity_check") if r[0] != "ok"]
+        for r in self._rows(
+            "SELECT g.island, g.generation, g.pop_size, COUNT(p.slot) AS n FROM generations g "
+            "LEFT JOIN population p ON p.island = g.island AND p.generation = g.generation "
+            "GROUP BY g.island, g.generation HAVING n != g.pop_size"
+        ):
+            problems.append(f"island {r[0]} generation {r[1]}: {r[3]} of {r[2]} population rows")
+        for r in self._rows(
+            "SELECT p.island, p.generation, COUNT(*) FROM population p LEFT JOIN generations g "
+            "ON g.island = p.island AND g.generation = p.generation WHERE g.island IS NULL "
+            "GROUP BY p.island, p.generation"
+        ):
+            problems.append(f"island {r[0]} generation {r[1]}: population rows without a generation")
+        return problems
+
+
+class _Transaction:
+    """``with store._transaction() as conn:`` -- BEGIN IMMEDIATE, COMMIT or ROLLBACK."""
+
+    def __init__(self, conn: sqlite3.Connection | None, lock: threading.Lock):
+        if conn is None:
+            raise StoreError("the run store is closed")
+        self.conn = conn
+        self.lock = lock
+
+    def __enter__(self) -> sqlite3.Connection:
+        self.lock.acquire()
+        try:
+            self.conn.execute("BEGIN IMMEDIATE")
+        except BaseException:
+            self.lock.release()
+            raise
+        return self.conn
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        try:
+            self.conn.execute("COMMIT" if exc_type is None else "ROLLBACK")
+        finally:
+            self.lock.release()
+

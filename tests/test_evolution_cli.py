@@ -1,0 +1,75 @@
+"""``btc evolve`` end to end with the real simulator, at tiny settings: outputs on disk,
+the run store, the real swarm's segments, and resume reproducing the uninterrupted run."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+pytest.importorskip("runtime.simulator", reason="the simulator (runtime issue) is not built yet")
+
+from btlang.cli.main import main  # noqa: E402
+from btlang.evolution.store import RunStore  # noqa: E402
+from btlang.parser import parse_file  # noqa: E402
+
+TINY = ["--islands", "2", "--pop", "16", "--seconds", "10", "--robots", "4", "--seed", "5",
+        "--swap-every", "10"]
+
+
+def evolve(*argv: str) -> int:
+    return main(["evolve", *argv])
+
+
+def checkpoint(run) -> dict:
+    state = json.loads((run / "checkpoint.json").read_text())
+    for h in state["history"]:
+        h.pop("wall_seconds")
+        h.pop("eval_seconds")
+    return state
+
+
+def test_tiny_run_writes_everything(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert evolve(*TINY, "--generations", "3", "--out", str(out)) == 0
+    text = capsys.readouterr().out
+    assert "gen   3/3" in text and "sims/s" in text and str(out / "best.bt") in text
+    best, reduced = parse_file(str(out / "best.bt")), parse_file(str(out / "best.reduced.bt"))
+    assert best.root.op == "sel" and reduced.root is not None
+    store = RunStore.open(out)
+    try:
+        gens = store.generations()
+        recorded = sorted((g["island"], g["generation"]) for g in gens)
+        assert recorded == [(i, g) for i in (0, 1) for g in (0, 1, 2)]
+        assert len(store.population(0, 2)) == 16
+        segments = store.segments()
+        assert [s["segment"] for s in segments] == [1, 2, 3]  # swaps at 10, 20, 30 s of 36.6 s
+        assert all((out / s["log_path"]).is_file() for s in segments)
+    finally:
+        store.close(None)
+
+
+def test_resume_reproduces_the_uninterrupted_run(tmp_path):
+    whole, part = tmp_path / "whole", tmp_path / "part"
+    assert evolve(*TINY, "--generations", "4", "--out", str(whole), "--quiet") == 0
+    assert evolve(*TINY, "--generations", "2", "--out", str(part), "--quiet") == 0
+    assert evolve("--resume", str(part), "--generations", "4", "--quiet") == 0
+    a, b = checkpoint(whole), checkpoint(part)
+    assert a["generation"] == b["generation"] == 4
+    assert a["islands"] == b["islands"]  # populations, statistics, heritage, RNG states
+    means = {ind["mean"] for isl in a["islands"] for ind in isl["population"]}
+    assert len(means) > 3  # a non-trivial run: the fitness differs between individuals
+    assert a["history"] == b["history"] and a["segments"] != [] and [
+        (s["segment"], s["f_real"], s["trees"]) for s in a["segments"]] == [
+        (s["segment"], s["f_real"], s["trees"]) for s in b["segments"]]
+    assert (whole / "best.bt").read_text() == (part / "best.bt").read_text()
+
+
+def test_bad_settings_are_clear_errors(tmp_path, capsys):
+    assert evolve("--pop", "1", "--out", str(tmp_path / "x")) == 1
+    assert "pop must be at least 2" in capsys.readouterr().err
+    assert evolve("--profile", "moon", "--out", str(tmp_path / "y")) == 1
+    assert "unknown physics profile" in capsys.readouterr().err and not (tmp_path / "y").exists()
+    assert evolve("--resume", str(tmp_path / "missing")) == 1
+    assert "no run store" in capsys.readouterr().err
+    assert evolve("--resume", str(tmp_path), "--pop", "8") == 2

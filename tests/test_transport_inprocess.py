@@ -1,0 +1,81 @@
+"""Migration transports: the Migrant message and the in-process hub (btlang.evolution.transport)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from btlang.evolution.individual import Individual, make_id, tree_text
+from btlang.evolution.transport import InProcessHub, InProcessTransport, Migrant, TransportError
+from btlang.parser import parse
+from btlang.testing import trees
+
+
+def migrant(source: int, serial: int, generation: int = 0) -> Migrant:
+    tree = "(seq bfront (movcv vgoal 1 0))"
+    return Migrant(source, make_id(source, serial), tree, 2, 0.25, 0.01, generation)
+
+
+# No subnormals: once ti.init has run in the process (other tests), the CPU flushes them to
+# zero, so float(text) cannot give them back; fitness values never are subnormal.
+@settings(max_examples=30, deadline=None)
+@given(tree=trees(), island=st.integers(0, 15), n=st.integers(0, 1000),
+       mean=st.floats(allow_nan=False, allow_infinity=False, allow_subnormal=False),
+       var=st.floats(0, 10, allow_subnormal=False))
+def test_migrant_json_round_trip(tree, island, n, mean, var):
+    m = Migrant(island, make_id(island, n), tree_text(tree), n, mean, var, n // 2)
+    back = Migrant.from_json(m.to_json())
+    assert back == m
+    assert parse(back.tree_text) == tree
+
+
+def test_migrant_of_individual_and_nan():
+    ind = Individual(make_id(2, 5), (), "init", parse("(seq bleft (movcv vgoal 1 30))"))
+    m = Migrant.of(ind, island=2, generation=7)
+    assert (m.source_island, m.id, m.generation, m.n_evals) == (2, ind.id, 7, 0)
+    assert parse(m.tree_text) == ind.tree
+    nan = Migrant(1, 1, "success", 0, math.nan, math.nan, 0)
+    back = Migrant.from_json(nan.to_json().encode())
+    assert math.isnan(back.mean) and math.isnan(back.var)
+
+
+@pytest.mark.parametrize("bad", ["", "[]", "{}", '{"kind": "other"}', b"\xff\xfe",
+                                 '{"kind": "btlang.migrant", "v": 2}',
+                                 '{"kind": "btlang.migrant", "v": 1, "id": 3}'])
+def test_malformed_messages_are_transport_errors(bad):
+    with pytest.raises(TransportError, match="malformed migrant"):
+        Migrant.from_json(bad)
+
+
+def test_hub_delivers_to_every_other_island_in_publish_order():
+    hub = InProcessHub()
+    ends = [InProcessTransport(hub, i) for i in range(3)]
+    ends[2].publish(migrant(2, 0))
+    ends[0].publish(migrant(0, 0))
+    ends[2].publish(migrant(2, 1))
+    assert [m.id for m in ends[0].receive()] == [make_id(2, 0), make_id(2, 1)]
+    assert [m.id for m in ends[1].receive()] == [make_id(2, 0), make_id(0, 0), make_id(2, 1)]
+    assert [m.id for m in ends[2].receive()] == [make_id(0, 0)]
+    assert all(e.receive() == [] for e in ends)  # drained
+
+
+def test_hub_late_join_and_close():
+    hub = InProcessHub()
+    a = InProcessTransport(hub, 0)
+    a.publish(migrant(0, 0))
+    b = InProcessTransport(hub, 1)  # joins late: hears only what comes after
+    a.publish(migrant(0, 1))
+    assert [m.id for m in b.receive()] == [make_id(0, 1)]
+    b.close()
+    a.publish(migrant(0, 2))
+    assert hub.islands == [0]
+    with pytest.raises(TransportError, match="already on this hub"):
+        InProcessTransport(hub, 0)
+    b2 = InProcessTransport(hub, 1)  # a restarted island may rejoin
+    a.publish(migrant(0, 3))
+    assert [m.id for m in b2.receive()] == [make_id(0, 3)]
+    with pytest.raises(TransportError, match="closed"):
+        b.publish(migrant(1, 0))
