@@ -1,0 +1,38 @@
+# Every target creates (or reuses) the local virtual environment .venv first.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed-stamp
+
+# The README's main job: a short island-model evolution of the frisbee task.
+# 3 islands x 64 individuals, 9 robots x 30 s per evaluation, 16 minutes of experiment time
+# (79 generations, 7 real-swarm segments): about 2-3 minutes on 2 cores.
+EVOLVE_ARGS ?= --islands 3 --pop 64 --seconds 30 --seed 1 --out runs/quickstart-$$(date +%Y%m%d-%H%M%S)
+
+.PHONY: evolve test lint bench clean
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e '.[test,dev]'
+	touch $(STAMP)
+
+evolve: $(STAMP)
+	$(BIN)/btc evolve $(EVOLVE_ARGS)
+
+test: $(STAMP)
+	$(BIN)/python -m pytest
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/mypy btlang runtime
+
+bench: $(STAMP)
+	$(BIN)/python -m pip install -q -e '.[test,dev,bench]'
+	$(BIN)/python benchmarks/baselines.py
+	$(BIN)/python benchmarks/simulator.py
+	$(BIN)/python benchmarks/reducer.py
+	$(BIN)/python benchmarks/evolution.py
+
+clean:
+	rm -rf $(VENV) .cache .pytest_cache .hypothesis
