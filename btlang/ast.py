@@ -116,10 +116,16 @@ def keys_in(tree: Node) -> set[int]:
     return {n.key for n in iter_preorder(tree) if n.key is not None}
 
 
-def assign_keys(tree: Node) -> Node:
+def assign_keys(tree: Node, unique: bool = False) -> Node:
     """Give every probabilistic node without a key the smallest unused positive
-    key, in preorder. Nodes that already have a key keep it."""
-    used = keys_in(tree)
+    key, in preorder. Nodes that already have a key keep it.
+
+    With ``unique``, only the first holder (in preorder) of a key keeps it: later
+    holders of the same key get fresh keys too, so every probabilistic node draws
+    its own random numbers, and keys on other nodes are dropped.
+    """
+    used = {n.key for n in iter_preorder(tree) if n.key is not None and (n.kind.stochastic or not unique)}
+    kept: set[int] = set()
     counter = [1]
 
     def fresh() -> int:
@@ -130,8 +136,12 @@ def assign_keys(tree: Node) -> Node:
 
     def walk(n: Node) -> Node:
         key = n.key
-        if n.kind.stochastic and key is None:
+        if unique and not n.kind.stochastic:
+            key = None
+        elif n.kind.stochastic and (key is None or (unique and key in kept)):
             key = fresh()
+        if key is not None:
+            kept.add(key)
         new_args = tuple(walk(a) if isinstance(a, Node) else a for a in n.args)
         if key == n.key and new_args == n.args:
             return n

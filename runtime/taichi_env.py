@@ -35,6 +35,9 @@ def ensure_init(arch: str = "cpu", cpu_threads: int | None = None) -> None:
 
 
 def _init(arch: str, cpu_threads: int | None) -> None:
+    # Our stdout redirect above would make Taichi think it runs in a notebook shell and
+    # buffer kernel prints; say it does not.
+    os.environ.setdefault("TI_ENABLE_PYBUF", "0")
     import taichi as ti
 
     threads = cpu_threads or int(os.environ.get("BTLANG_CPU_THREADS", "0")) or None

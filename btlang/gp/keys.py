@@ -9,7 +9,7 @@ node keeps its random stream.
 
 from __future__ import annotations
 
-from btlang.ast import Node, iter_preorder, replace_subtree
+from btlang.ast import Node, assign_keys, keys_in, replace_subtree
 
 
 def fresh_keys(tree: Node) -> Node:
@@ -19,30 +19,7 @@ def fresh_keys(tree: Node) -> Node:
     same key, and probabilistic nodes without one, get the smallest unused
     positive keys in preorder. Keys on non-probabilistic nodes are dropped.
     """
-    used = {n.key for n in iter_preorder(tree) if n.key is not None and n.kind.stochastic}
-    kept: set[int] = set()
-    counter = [1]
-
-    def fresh() -> int:
-        while counter[0] in used:
-            counter[0] += 1
-        used.add(counter[0])
-        return counter[0]
-
-    def walk(n: Node) -> Node:
-        key = n.key
-        if not n.kind.stochastic:
-            key = None
-        elif key is None or key in kept:
-            key = fresh()
-        if key is not None:
-            kept.add(key)
-        args = tuple(walk(a) if isinstance(a, Node) else a for a in n.args)
-        if key == n.key and args == n.args:
-            return n
-        return Node(n.op, args, key)
-
-    return walk(tree)
+    return assign_keys(tree, unique=True)
 
 
 def _rekey(n: Node, mapping: dict[int, int]) -> Node:
@@ -56,8 +33,8 @@ def _rekey(n: Node, mapping: dict[int, int]) -> Node:
 def graft(tree: Node, path: tuple[int, ...], donor: Node) -> Node:
     """``tree`` with the subtree at ``path`` replaced by ``donor``; donor keys that
     the rest of ``tree`` already uses are renamed, so the host keeps its keys."""
-    rest_keys = _keys(replace_subtree(tree, path, Node("success")))
-    donor_keys = _keys(donor)
+    rest_keys = keys_in(replace_subtree(tree, path, Node("success")))
+    donor_keys = keys_in(donor)
     taken = rest_keys | donor_keys
     mapping: dict[int, int] = {}
     candidate = 1
@@ -67,7 +44,3 @@ def graft(tree: Node, path: tuple[int, ...], donor: Node) -> Node:
         mapping[k] = candidate
         taken.add(candidate)
     return fresh_keys(replace_subtree(tree, path, _rekey(donor, mapping)))
-
-
-def _keys(tree: Node) -> set[int]:
-    return {n.key for n in iter_preorder(tree) if n.key is not None}
