@@ -8,6 +8,18 @@ checkpoint after every generation (``DIR/checkpoint.json``), and at the end
 reduction). Ctrl-C stops after the generation in progress (press twice to abandon it);
 ``btc evolve --resume DIR`` continues exactly where the run stopped. Defaults are the
 paper's; see ``docs/evolution.md``.
+
+``--bind ADDR --peer ADDR...`` joins this process's islands to islands on other machines
+over ZeroMQ (other ``btc evolve`` or ``btc island`` processes): every generation the local
+islands' broadcasts go out and what the others broadcast comes in, between publish and
+receive. Give each machine its own ``--island-offset`` so that island numbers (and so
+individual ids) are unique across the run:
+
+    machine A: btc evolve --islands 3 --bind tcp://*:5701 --peer hostb:5701 --out runs/a
+    machine B: btc evolve --islands 3 --island-offset 3 --bind tcp://*:5701 --peer hosta:5701 --out runs/b
+
+A networked run is not reproducible (what each side hears depends on timing); a run
+without ``--bind``/``--peer`` is.
 """
 
 from __future__ import annotations
@@ -29,6 +41,9 @@ DEFAULTS = EAConfig()
 def add_arguments(p: argparse.ArgumentParser) -> None:
     d = DEFAULTS
     p.add_argument("--islands", type=int, help=f"number of islands (default {d.islands})")
+    p.add_argument("--island-offset", type=int, metavar="N",
+                   help="number this process's islands N..N+islands-1 (default 0); with --peer, give "
+                        "each machine its own range so island numbers and ids stay unique")
     p.add_argument("--pop", type=int, help=f"population per island (default {d.pop})")
     p.add_argument("--elite", type=int, help=f"elite per island (default {d.elite}; pop/4 with --pop)")
     length = p.add_mutually_exclusive_group()
@@ -49,6 +64,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     real.add_argument("--real-swarm", dest="real_swarm", action="store_true", default=None,
                       help="run the in-swarm experiment's real swarm (default)")
     real.add_argument("--no-real-swarm", dest="real_swarm", action="store_false", help="skip the real swarm")
+    p.add_argument("--bind", metavar="ADDR",
+                   help="join islands on other machines: publish this process's broadcasts on ADDR, "
+                        "e.g. tcp://*:5701 (kept for --resume)")
+    p.add_argument("--peer", dest="peers", action="extend", nargs="+", default=[], metavar="ADDR",
+                   help="the other processes' --bind addresses, e.g. hostb:5701 (repeatable; needs --bind)")
+    p.add_argument("--pace", type=float, metavar="SECONDS",
+                   help="with --bind: spend at least this many wall seconds per generation, so that a "
+                        "fast machine keeps hearing a slow one (default: no pacing; kept for --resume)")
     p.add_argument("--out", help="run directory (default runs/evolve-YYYYmmdd-HHMMSS)")
     p.add_argument("--resume", metavar="DIR", help="continue the run checkpointed in DIR")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
@@ -63,9 +86,10 @@ def _config(args: argparse.Namespace) -> EAConfig:
     if pop is not None:
         migrants = min(DEFAULTS.migrants, max(1, pop - (elite or 1)))
     return DEFAULTS.with_overrides(
-        islands=args.islands, pop=pop, elite=elite, migrants=migrants, generations=args.generations,
-        minutes=args.minutes, seconds=args.seconds, robots=args.robots, seed=args.seed, profile=args.profile,
-        backend=args.backend, arch=args.arch, swap_every=args.swap_every, real_swarm=args.real_swarm)
+        islands=args.islands, island_offset=args.island_offset, pop=pop, elite=elite, migrants=migrants,
+        generations=args.generations, minutes=args.minutes, seconds=args.seconds, robots=args.robots,
+        seed=args.seed, profile=args.profile, backend=args.backend, arch=args.arch,
+        swap_every=args.swap_every, real_swarm=args.real_swarm)
 
 
 def _check_simulation(config: EAConfig) -> None:
@@ -92,6 +116,38 @@ class _Stopper:
         print("\nbtc evolve: stopping after this generation (Ctrl-C again to abandon it)", file=sys.stderr)
 
 
+def _network(args: argparse.Namespace, saved: dict | None) -> dict | None:
+    """The run's network settings: --bind/--peer/--pace, else (on --resume) the saved ones."""
+    if args.pace is not None and args.pace < 0:
+        raise UsageError("--pace must be 0 or more seconds")
+    saved = saved or {}
+    bind = args.bind or saved.get("bind")
+    peers = list(args.peers) or list(saved.get("peers") or [])
+    pace = args.pace if args.pace is not None else float(saved.get("pace") or 0.0)
+    if not bind:
+        if args.peers:
+            raise UsageError("--peer needs --bind ADDR (the address this process publishes on)")
+        if args.pace is not None:
+            raise UsageError("--pace is for networked runs; give --bind ADDR as well")
+        return None
+    return {"bind": bind, "peers": peers, "pace": pace}
+
+
+def _open_link(network: dict | None):
+    """The ZeroMQ transport of a networked run (island -1: the bridge), or None."""
+    if network is None:
+        return None
+    from btlang.evolution.transport import ZmqTransport
+
+    return ZmqTransport(network["bind"], network["peers"], -1)
+
+
+def _hostname() -> str:
+    import socket
+
+    return socket.gethostname()
+
+
 def _progress_line(evo, summary) -> str:
     total = evo.config.total_generations
     bests = summary.best
@@ -101,6 +157,8 @@ def _progress_line(evo, summary) -> str:
     if len(bests) <= 4:
         text += "islands " + " ".join(f"{b:+.3f}" for b in bests) + "  "
     text += f"{summary.sims_per_second:6.0f} sims/s  {summary.wall_seconds:5.1f}s"
+    if evo.bridge is not None:
+        text += f"  net in {summary.remote_in}"
     for seg in summary.segments:
         text += f"  [real segment {seg.segment}: f={seg.f_real:+.3f}]"
     return text
@@ -150,7 +208,7 @@ def _summary(evo, best: Individual, out: Path, paths: tuple[Path, Path], how: st
     for k, isl in enumerate(evo.islands):
         b = isl.evaluated_best
         pop_mean = last.mean[k] if last else float("nan")
-        lines.append(f"{k:>6}  {b.id:<13d}  {b.n_evals:>5}  {b.mean:+12.3f}  {pop_mean:+15.3f}")
+        lines.append(f"{isl.index:>6}  {b.id:<13d}  {b.n_evals:>5}  {b.mean:+12.3f}  {pop_mean:+15.3f}")
     if last:
         lines.append(f"EA fitness (mean of the islands' fittest): {last.ea_fitness:+.3f}   "
                      f"population mean: {last.population_mean:+.3f}")
@@ -167,43 +225,65 @@ def _summary(evo, best: Individual, out: Path, paths: tuple[Path, Path], how: st
 
 
 def run(args: argparse.Namespace) -> int:
-    from btlang.evolution.run import CHECKPOINT, Evolution
+    from btlang.evolution.run import CHECKPOINT, Evolution, saved_network
     from btlang.evolution.store import RunStore
 
     if args.resume:
         if args.out and Path(args.out) != Path(args.resume):
             raise UsageError("--resume DIR continues in DIR; do not give --out as well")
-        changed = [name for name in ("islands", "pop", "elite", "seconds", "robots", "seed", "profile",
-                                     "backend", "arch", "swap_every", "real_swarm")
+        changed = [name for name in ("islands", "island_offset", "pop", "elite", "seconds", "robots", "seed",
+                                     "profile", "backend", "arch", "swap_every", "real_swarm")
                    if getattr(args, name) is not None]
         if changed:
             flag = "--" + changed[0].replace("_", "-")
             raise UsageError(f"--resume keeps the run's settings; cannot change {flag}")
         out = Path(args.resume)
+        network = _network(args, saved_network(out))
         store = RunStore.open(out)
+        link = None
         try:
-            evo = Evolution.resume(out, store=store, generations=args.generations, minutes=args.minutes)
+            link = _open_link(network)  # before the simulator compiles: broadcasts queue meanwhile
+            evo = Evolution.resume(out, store=store, generations=args.generations, minutes=args.minutes,
+                                   link=link, network=network)
         except BaseException:
+            if link is not None:
+                link.close()
             store.close(None)
             raise
         if not args.quiet:
             print(f"btc evolve: resuming {out} at generation {evo.generation}/{evo.config.total_generations}")
     else:
         config = _config(args)
+        network = _network(args, None)
         _check_simulation(config)
         out = Path(args.out) if args.out else Path("runs") / datetime.now().strftime("evolve-%Y%m%d-%H%M%S")
         if (out / CHECKPOINT).exists() or (out / "run.sqlite").exists():
             raise BtlangError(f"{out}: already holds a run (use --resume {out}, or another --out)")
-        store = RunStore.create(out, config.to_dict())
+        link = _open_link(network)  # before the simulator compiles: broadcasts queue meanwhile
+        try:
+            extra = {} if network is None else {"network": network}
+            store = RunStore.create(out, dict(config.to_dict(), **extra))
+        except BaseException:
+            if link is not None:
+                link.close()
+            raise
+        host = None if link is None else f"{_hostname()} {link.bound_endpoint}"
         if not args.quiet:
             c = config
             real = f", real swarm every {c.swap_every:g}s" if c.real_swarm else ""
-            print(f"btc evolve: {c.islands} islands x {c.pop}, {c.total_generations} generations, "
+            first = c.island_offset
+            numbers = f" (islands {first}..{first + c.islands - 1})" if first else ""
+            print(f"btc evolve: {c.islands} islands x {c.pop}{numbers}, {c.total_generations} generations, "
                   f"{c.robots} robots x {c.seconds:g}s per evaluation{real} -> {out}")
+            if link is not None:
+                print(f"btc evolve: islands join the network on {link.bound_endpoint}, "
+                      f"peers {' '.join(network['peers']) if network else ''} (not reproducible)")
             print("btc evolve: compiling the simulator (once per process) ...", flush=True)
         try:
-            evo = Evolution.new(config, out_dir=out, store=store)
+            evo = Evolution.new(config, out_dir=out, store=store, link=link, network=network, host=host)
         except BaseException:
+            if link is not None:
+                link.close()
             store.close("failed")
             raise
     stopper = _Stopper()
@@ -211,11 +291,20 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     status = "finished"
     try:
+        warned: set[int] = set()
+
         def progress(summary) -> None:
             if not args.quiet:
                 print(_progress_line(evo, summary), flush=True)
+            clashes = evo.clashes - warned
+            if clashes:
+                warned.update(clashes)
+                print(f"btc evolve: another process also broadcasts as island(s) "
+                      f"{', '.join(map(str, sorted(clashes)))}; their migrants are ignored. Give each "
+                      f"machine its own --island-offset", file=sys.stderr, flush=True)
 
-        evo.run(progress=progress, should_stop=lambda: stopper.requested)
+        pace = float(evo.network["pace"]) if evo.network else 0.0
+        evo.run(progress=progress, should_stop=lambda: stopper.requested, pace=pace)
         if not evo.done:
             status = "interrupted"
     except KeyboardInterrupt:
@@ -226,6 +315,7 @@ def run(args: argparse.Namespace) -> int:
         raise
     finally:
         signal.signal(signal.SIGINT, previous)
+        evo.close()
         store.close(status)
     best, best_path, reduced_path, how = write_results(evo, out)
     if not args.quiet:

@@ -5,6 +5,7 @@ p_replace 0.25, p_crossover 0.5, three mutations at 0.05, tournament size 3, nin
 islands exchanging their fittest, 8 migrants kept per source, a "real" swarm that loads
 each island's fittest tree every 2 minutes of a 16-minute experiment). ``btc evolve``
 overrides fields from its flags; checkpoints and the run store keep ``to_dict()``.
+``island_offset`` numbers this process's islands when several machines evolve together.
 """
 
 from __future__ import annotations
@@ -20,6 +21,10 @@ from btlang.errors import BtlangError
 class EAConfig:
     # --- the islands -----------------------------------------------------------------
     islands: int = 9
+    # This process's islands are island_offset .. island_offset + islands - 1: give each
+    # machine of a networked run (btc evolve --bind/--peer) its own range, so island
+    # numbers, ids (island * 10**9 + serial), generators and scenarios stay distinct.
+    island_offset: int = 0
     pop: int = 256
     init_depth: int = 6  # Koza's ramped half-and-half, depths 2..init_depth
     elite: int = 64  # the fittest n_elite go to the next generation unchanged
@@ -58,6 +63,7 @@ class EAConfig:
     def __post_init__(self) -> None:
         checks = [
             (self.islands >= 1, "islands must be at least 1"),
+            (self.island_offset >= 0, "island_offset must be 0 or more"),
             (self.pop >= 2, "pop must be at least 2"),
             (0 <= self.elite <= self.pop, "elite must be between 0 and pop"),
             (self.elite >= 1, "elite must be at least 1 (the fittest is kept)"),

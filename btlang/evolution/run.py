@@ -4,8 +4,11 @@ One generation of ``Evolution.step()``:
 
 1. every island's population is evaluated in ONE call of the evaluator (one simulator
    launch for all islands; scenario ids from (seed, island, generation, slot));
-2. each island ranks its population and publishes its fittest on the in-process hub,
-   then every island hears what the others published and migrates;
+2. each island ranks its population and publishes its fittest on the in-process hub;
+   with a network link (``btc evolve --bind/--peer``) a ``HubBridge`` then sends those
+   broadcasts to the islands of other processes and hands what they broadcast since the
+   last generation to the hub; then every island hears what the others published and
+   migrates;
 3. each island's generation is recorded in the run store (one transaction each);
 4. each island breeds its next population; experiment time advances by
    ``seconds_per_generation``; when it passes a swap time the real swarm runs a segment;
@@ -14,6 +17,8 @@ One generation of ``Evolution.step()``:
 
 A run resumed from the checkpoint continues exactly as the uninterrupted run would have:
 every random draw comes from the islands' saved generators or from counter-based hashes.
+That holds for runs without a network link; with one, what the islands hear depends on
+when the other processes' broadcasts arrive, so a networked run is not reproducible.
 A generation that a crash interrupted is redone and re-recorded (the store replaces it).
 """
 
@@ -34,9 +39,11 @@ from btlang.evolution.individual import Individual
 from btlang.evolution.island import Evaluate, GenerationReport, Island
 from btlang.evolution.operators import Operators
 from btlang.evolution.realswarm import RealSwarm, Segment, segment_starts
+from btlang.evolution.transport import Transport
 
 CHECKPOINT = "checkpoint.json"
 CHECKPOINT_FORMAT = 1
+PACE_POLL_S = 0.05  # while pacing, how often a stop request is noticed
 
 
 @dataclass
@@ -49,6 +56,7 @@ class GenerationSummary:
     best: list[float]  # per island: the fittest individual's mean fitness
     segments: list[Segment] = field(default_factory=list)
     eval_seconds: float = 0.0  # wall time of the evaluations (and migration) alone
+    remote_in: int = 0  # migrants heard from other processes' islands this generation
 
     @property
     def ea_fitness(self) -> float:
@@ -69,13 +77,14 @@ class GenerationSummary:
     def to_json(self) -> dict:
         return {"generation": self.generation, "experiment_time": self.experiment_time,
                 "wall_seconds": self.wall_seconds, "eval_seconds": self.eval_seconds,
-                "simulations": self.simulations, "mean": self.mean, "best": self.best}
+                "simulations": self.simulations, "mean": self.mean, "best": self.best,
+                "remote_in": self.remote_in}
 
     @classmethod
     def from_json(cls, d: dict) -> GenerationSummary:
         return cls(int(d["generation"]), float(d["experiment_time"]), float(d["wall_seconds"]),
                    int(d["simulations"]), [float(x) for x in d["mean"]], [float(x) for x in d["best"]],
-                   eval_seconds=float(d.get("eval_seconds", 0.0)))
+                   eval_seconds=float(d.get("eval_seconds", 0.0)), remote_in=int(d.get("remote_in", 0)))
 
 
 def write_atomic(path: Path, text: str) -> None:
@@ -88,12 +97,18 @@ def write_atomic(path: Path, text: str) -> None:
 
 
 class Evolution:
-    """Islands evolving together in one process (see the module docstring)."""
+    """Islands evolving together in one process (see the module docstring).
+
+    ``link``: an optional transport to islands in other processes (a
+    ``ZmqTransport(bind, peers, -1)``); the hub is bridged to it in every ``step`` and
+    ``close()`` closes it. ``network``: what the checkpoint keeps about that link
+    (``{"bind", "peers", "pace"}``) so that ``btc evolve --resume`` reconnects."""
 
     def __init__(self, config: EAConfig, evaluate: Evaluate, islands: list[Island], *, out_dir=None,
                  store=None, real_swarm: RealSwarm | None = None, generation: int = 0,
-                 history: list[GenerationSummary] | None = None):
-        from btlang.evolution.transport import InProcessHub, InProcessTransport
+                 history: list[GenerationSummary] | None = None, link: Transport | None = None,
+                 network: dict | None = None):
+        from btlang.evolution.transport import HubBridge, InProcessHub, InProcessTransport
 
         self.config = config
         self.evaluate = evaluate
@@ -105,29 +120,37 @@ class Evolution:
         self.history = history or []
         self.hub = InProcessHub()
         self.transports = [InProcessTransport(self.hub, isl.index) for isl in islands]
+        self.bridge = HubBridge(self.hub, link) if link is not None else None
+        self.network = network
         self._starts = segment_starts(config) if real_swarm is not None else []
 
     # --- construction -----------------------------------------------------------------
     @classmethod
     def new(cls, config: EAConfig, evaluate: Evaluate | None = None, *, out_dir=None, store=None,
-            operators: Operators | None = None) -> Evolution:
-        islands = [Island(k, config, operators=operators) for k in range(config.islands)]
+            operators: Operators | None = None, link: Transport | None = None,
+            network: dict | None = None, host: str | None = None) -> Evolution:
+        first = config.island_offset
+        islands = [Island(k, config, operators=operators) for k in range(first, first + config.islands)]
         for isl in islands:
             isl.initialise()
         evaluate = evaluate or _default_evaluator(config)
         real = _real_swarm(config, store)
         if store is not None:
             for isl in islands:
-                store.add_island(isl.index)
-        evo = cls(config, evaluate, islands, out_dir=out_dir, store=store, real_swarm=real)
+                store.add_island(isl.index, host)
+        evo = cls(config, evaluate, islands, out_dir=out_dir, store=store, real_swarm=real, link=link,
+                  network=network)
         if evo.out_dir is not None:
             evo.checkpoint()
         return evo
 
     @classmethod
     def resume(cls, out_dir, evaluate: Evaluate | None = None, *, store=None,
-               operators: Operators | None = None, **overrides) -> Evolution:
-        """Continue the run checkpointed in ``out_dir``; ``overrides`` may only change how long it runs."""
+               operators: Operators | None = None, link: Transport | None = None,
+               network: dict | None = None, **overrides) -> Evolution:
+        """Continue the run checkpointed in ``out_dir``; ``overrides`` may only change how long it runs.
+        ``link``/``network`` as for the constructor (``saved_network(out_dir)`` reads the
+        checkpoint's; the caller opens the link)."""
         path = Path(out_dir) / CHECKPOINT
         try:
             state = json.loads(path.read_text(encoding="utf-8"))
@@ -154,7 +177,7 @@ class Evolution:
             real.replay([Segment.from_json(s) for s in state["segments"]])
         history = [GenerationSummary.from_json(h) for h in state["history"]]
         return cls(config, evaluate, islands, out_dir=out_dir, store=store, real_swarm=real,
-                   generation=int(state["generation"]), history=history)
+                   generation=int(state["generation"]), history=history, link=link, network=network)
 
     # --- one generation -------------------------------------------------------------------
     @property
@@ -174,6 +197,7 @@ class Evolution:
             lo += n
         for isl, tr in zip(self.islands, self.transports, strict=True):
             tr.publish(isl.broadcast())
+        remote_in = self.bridge.pump()[1] if self.bridge is not None else 0  # between publish and receive
         reports: list[GenerationReport] = []
         for isl, tr in zip(self.islands, self.transports, strict=True):
             isl.hear(tr.receive())
@@ -196,7 +220,7 @@ class Evolution:
                                               seg.log_path)
         summary = GenerationSummary(self.generation - 1, t_now, time.perf_counter() - start, len(trees),
                                     [r.mean_fitness for r in reports], [r.best.mean for r in reports],
-                                    segments, eval_seconds=wall)
+                                    segments, eval_seconds=wall, remote_in=remote_in)
         self.history.append(summary)
         if self.out_dir is not None:
             self.checkpoint()
@@ -210,11 +234,31 @@ class Evolution:
                                      rep.migrants_in, stats)
 
     def run(self, progress: Callable[[GenerationSummary], None] | None = None,
-            should_stop: Callable[[], bool] | None = None) -> None:
+            should_stop: Callable[[], bool] | None = None, pace: float = 0.0) -> None:
+        """Step until done or ``should_stop()``; ``pace``: spend at least that many wall
+        seconds per generation (networked runs: keeps fast machines in step with slow ones;
+        broadcasts that arrive meanwhile queue in the link)."""
         while not self.done and not (should_stop and should_stop()):
+            start = time.perf_counter()
             summary = self.step()
             if progress is not None:
                 progress(summary)
+            while not self.done and not (should_stop and should_stop()):
+                left = pace - (time.perf_counter() - start)
+                if left <= 0:
+                    break
+                time.sleep(min(PACE_POLL_S, left))
+
+    def close(self) -> None:
+        """Close the network link, if any (the in-process hub needs nothing)."""
+        if self.bridge is not None:
+            self.bridge.close()
+            self.bridge = None
+
+    @property
+    def clashes(self) -> set[int]:
+        """Local island numbers that islands of another process also broadcast under."""
+        return set(self.bridge.clashes) if self.bridge is not None else set()
 
     # --- results ----------------------------------------------------------------------------
     def fittest(self) -> Individual:
@@ -233,7 +277,7 @@ class Evolution:
     def state(self) -> dict:
         for isl, tr in zip(self.islands, self.transports, strict=True):
             isl.hear(tr.receive())  # nothing is left pending in the hub
-        return {
+        state = {
             "format": CHECKPOINT_FORMAT,
             "config": self.config.to_dict(),
             "generation": self.generation,
@@ -241,11 +285,24 @@ class Evolution:
             "segments": [s.to_json() for s in self.segments],
             "history": [h.to_json() for h in self.history],
         }
+        if self.network is not None:
+            state["network"] = self.network
+        return state
 
     def checkpoint(self) -> None:
         assert self.out_dir is not None
         self.out_dir.mkdir(parents=True, exist_ok=True)
         write_atomic(self.out_dir / CHECKPOINT, json.dumps(self.state()))
+
+
+def saved_network(out_dir) -> dict | None:
+    """The network settings (``bind``, ``peers``, ``pace``) kept in ``out_dir``'s checkpoint, or None."""
+    try:
+        state = json.loads((Path(out_dir) / CHECKPOINT).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None  # Evolution.resume reports an unreadable checkpoint
+    network = state.get("network") if isinstance(state, dict) else None
+    return network if isinstance(network, dict) else None
 
 
 def _default_evaluator(config: EAConfig) -> Evaluate:

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import math
+import uuid
 from collections import deque
 from dataclasses import asdict, dataclass
 from typing import Any, Protocol
@@ -47,8 +48,12 @@ class Migrant:
     var: float
     generation: int
 
-    def to_json(self) -> str:
+    def to_json(self, sender: str | None = None) -> str:
+        """The message; ``sender`` (optional, ignored by ``from_json``) tags the transport
+        that sent it, so that it can drop its own broadcasts when they come back."""
         body: dict[str, Any] = {"kind": MESSAGE_KIND, "v": MESSAGE_VERSION, **asdict(self)}
+        if sender is not None:
+            body["sender"] = sender
         for name in ("mean", "var"):  # JSON has no NaN/inf
             if not math.isfinite(body[name]):
                 body[name] = None
@@ -171,9 +176,13 @@ class HubBridge:
         self.transport = transport
         self.bridge_id = bridge_id  # the bridge's own slot on the hub: never a real island
         self._inbox = hub.register(bridge_id)
+        self.clashes: set[int] = set()  # local island numbers that another process also uses
 
     def pump(self) -> tuple[int, int]:
-        """(sent, delivered): local broadcasts published, remote migrants handed to the hub."""
+        """(sent, delivered): local broadcasts published, remote migrants handed to the hub.
+        A remote migrant from a local island number is dropped and the number recorded in
+        ``clashes``: another process uses the same island numbers (a ``ZmqTransport`` never
+        returns this process's own broadcasts, even when its peer list names itself)."""
         local = set(self.hub.islands) - {self.bridge_id}
         outgoing = [m for m in self._inbox if m.source_island in local]  # never echo remote ones
         self._inbox.clear()
@@ -184,6 +193,8 @@ class HubBridge:
             if m.source_island not in local:
                 self.hub.broadcast(m)
                 delivered += 1
+            else:
+                self.clashes.add(m.source_island)
         self._inbox.clear()  # what was just delivered came from the network
         return len(outgoing), delivered
 
@@ -211,7 +222,8 @@ class ZmqTransport:
 
     ``bind``: e.g. ``tcp://*:5701`` or ``127.0.0.1:5701`` (``tcp://127.0.0.1:*`` picks a free
     port; see ``bound_endpoint``). ``peers``: the other islands' bind addresses (a host, not
-    ``*``). Messages from this island itself are dropped, so a shared peer list may include it.
+    ``*``). Messages from this island itself, and this transport's own broadcasts (tagged
+    with its random ``sender`` token), are dropped, so a shared peer list may include it.
     """
 
     def __init__(self, bind: str, peers: list[str], island: int):
@@ -219,6 +231,7 @@ class ZmqTransport:
 
         self._zmq = zmq
         self.island = int(island)
+        self.sender = uuid.uuid4().hex  # tags this transport's messages (echo detection)
         self.context: zmq.Context = zmq.Context.instance()
         self.bad_messages = 0
         self.pub = self.context.socket(zmq.PUB)
@@ -251,7 +264,7 @@ class ZmqTransport:
 
     def publish(self, migrant: Migrant) -> None:
         try:
-            self.pub.send_string(migrant.to_json(), flags=self._zmq.NOBLOCK)
+            self.pub.send_string(migrant.to_json(self.sender), flags=self._zmq.NOBLOCK)
         except self._zmq.Again:
             pass  # high-water mark reached: drop, as a lossy broadcast does
 
@@ -264,10 +277,11 @@ class ZmqTransport:
                 return out
             try:
                 migrant = Migrant.from_json(data)
+                echo = json.loads(data).get("sender") == self.sender
             except TransportError:
                 self.bad_messages += 1
                 continue
-            if migrant.source_island != self.island:
+            if migrant.source_island != self.island and not echo:
                 out.append(migrant)
 
     def close(self) -> None:
