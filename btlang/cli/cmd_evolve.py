@@ -31,11 +31,10 @@ import time
 from datetime import datetime
 from pathlib import Path
 
+from btlang.cli.evolution_options import DEFAULTS, Stopper, add_population_options, population_overrides
 from btlang.errors import BtlangError, UsageError
 from btlang.evolution.config import EAConfig
 from btlang.evolution.individual import Individual
-
-DEFAULTS = EAConfig()
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -44,20 +43,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--island-offset", type=int, metavar="N",
                    help="number this process's islands N..N+islands-1 (default 0); with --peer, give "
                         "each machine its own range so island numbers and ids stay unique")
-    p.add_argument("--pop", type=int, help=f"population per island (default {d.pop})")
-    p.add_argument("--elite", type=int, help=f"elite per island (default {d.elite}; pop/4 with --pop)")
-    length = p.add_mutually_exclusive_group()
-    length.add_argument("--generations", type=int, help="stop after this many generations")
-    length.add_argument("--minutes", type=float,
-                        help=f"experiment minutes at {d.seconds_per_generation}s a generation "
-                        f"(default {d.minutes:g})")
-    p.add_argument("--seconds", type=float, help=f"simulated seconds per evaluation (default {d.seconds})")
-    p.add_argument("--robots", type=int, help=f"robots per swarm (default {d.robots})")
-    p.add_argument("--seed", type=int, help=f"run seed (default {d.seed})")
-    p.add_argument("--profile", help=f"physics profile of the evaluations (default {d.profile})")
-    p.add_argument("--backend", choices=["bytecode", "specialised"],
-                   help=f"simulator backend (default {d.backend})")
-    p.add_argument("--arch", choices=["cpu", "cuda"], help=f"Taichi arch (default {d.arch})")
+    add_population_options(p, per=" per island")
     p.add_argument("--swap-every", type=float,
                    help=f"experiment seconds between real-swarm loads (default {d.swap_every:g})")
     real = p.add_mutually_exclusive_group()
@@ -78,18 +64,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _config(args: argparse.Namespace) -> EAConfig:
-    pop = args.pop
-    elite = args.elite
-    if pop is not None and elite is None:
-        elite = max(1, round(pop * DEFAULTS.elite / DEFAULTS.pop))
-    migrants = None
-    if pop is not None:
-        migrants = min(DEFAULTS.migrants, max(1, pop - (elite or 1)))
     return DEFAULTS.with_overrides(
-        islands=args.islands, island_offset=args.island_offset, pop=pop, elite=elite, migrants=migrants,
-        generations=args.generations, minutes=args.minutes, seconds=args.seconds, robots=args.robots,
-        seed=args.seed, profile=args.profile, backend=args.backend, arch=args.arch,
-        swap_every=args.swap_every, real_swarm=args.real_swarm)
+        islands=args.islands, island_offset=args.island_offset, swap_every=args.swap_every,
+        real_swarm=args.real_swarm, **population_overrides(args))
 
 
 def _check_simulation(config: EAConfig) -> None:
@@ -101,19 +78,6 @@ def _check_simulation(config: EAConfig) -> None:
         sim.physics  # noqa: B018 (validates the profile name)
         if sim.ticks < 1:
             raise BtlangError(f"--seconds {config.seconds:g} is shorter than one control step ({sim.dt}s)")
-
-
-class _Stopper:
-    """First Ctrl-C: stop after the generation in progress. Second: stop now."""
-
-    def __init__(self) -> None:
-        self.requested = False
-
-    def __call__(self, signum, frame) -> None:
-        if self.requested:
-            raise KeyboardInterrupt
-        self.requested = True
-        print("\nbtc evolve: stopping after this generation (Ctrl-C again to abandon it)", file=sys.stderr)
 
 
 def _network(args: argparse.Namespace, saved: dict | None) -> dict | None:
@@ -286,7 +250,7 @@ def run(args: argparse.Namespace) -> int:
                 link.close()
             store.close("failed")
             raise
-    stopper = _Stopper()
+    stopper = Stopper("btc evolve: stopping after this generation (Ctrl-C again to abandon it)")
     previous = signal.signal(signal.SIGINT, stopper)
     start = time.perf_counter()
     status = "finished"

@@ -23,11 +23,11 @@ from collections.abc import Callable
 from datetime import datetime
 from pathlib import Path
 
+from btlang.cli.evolution_options import DEFAULTS, Stopper, add_population_options, population_overrides
 from btlang.errors import BtlangError, UsageError
 from btlang.evolution.config import EAConfig
 from btlang.evolution.individual import Individual
 
-DEFAULTS = EAConfig()
 CHECKPOINT = "checkpoint.json"
 CHECKPOINT_FORMAT = 1
 CHECKPOINT_KIND = "island"
@@ -40,25 +40,11 @@ def island_dir(out: Path, island: int) -> Path:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    d = DEFAULTS
     p.add_argument("--bind", metavar="ADDR", help="address this island publishes on, e.g. tcp://*:5701")
     p.add_argument("--peer", dest="peers", action="extend", nargs="+", default=[], metavar="ADDR",
                    help="the other islands' addresses, e.g. hostb:5701 (repeatable)")
     p.add_argument("--island", type=int, help="this island's number (default 0; unique among the peers)")
-    p.add_argument("--pop", type=int, help=f"population (default {d.pop})")
-    p.add_argument("--elite", type=int, help=f"elite (default {d.elite}; scaled with --pop: pop/4)")
-    length = p.add_mutually_exclusive_group()
-    length.add_argument("--generations", type=int, help="stop after this many generations")
-    length.add_argument("--minutes", type=float,
-                        help=f"experiment minutes, {d.seconds_per_generation} s per generation "
-                             f"(default {d.minutes})")
-    p.add_argument("--seconds", type=float, help=f"simulated seconds per evaluation (default {d.seconds})")
-    p.add_argument("--robots", type=int, help=f"robots per swarm (default {d.robots})")
-    p.add_argument("--seed", type=int, help=f"run seed, shared by all islands of a run (default {d.seed})")
-    p.add_argument("--profile", help=f"physics profile of the evaluations (default {d.profile})")
-    p.add_argument("--backend", choices=["bytecode", "specialised"],
-                   help=f"simulator backend (default {d.backend})")
-    p.add_argument("--arch", choices=["cpu", "cuda"], help=f"Taichi arch (default {d.arch})")
+    add_population_options(p)
     p.add_argument("--pace", type=float, metavar="SECONDS",
                    help="spend at least this many wall seconds per generation, listening for migrants "
                         "(the paper's robots took 12.2 s; default: no pacing; kept for --resume)")
@@ -70,29 +56,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _config(args: argparse.Namespace) -> EAConfig:
-    pop, elite = args.pop, args.elite
-    if pop is not None and elite is None:
-        elite = max(1, round(pop * DEFAULTS.elite / DEFAULTS.pop))
-    migrants = None
-    if pop is not None:
-        migrants = min(DEFAULTS.migrants, max(1, pop - (elite or 1)))
     return DEFAULTS.with_overrides(
-        islands=len(args.peers) + 1, pop=pop, elite=elite, migrants=migrants, generations=args.generations,
-        minutes=args.minutes, seconds=args.seconds, robots=args.robots, seed=args.seed, profile=args.profile,
-        backend=args.backend, arch=args.arch, real_swarm=False)
-
-
-class _Stopper:
-    """First Ctrl-C (or SIGTERM): stop after the generation in progress. Second Ctrl-C: now."""
-
-    def __init__(self) -> None:
-        self.requested = False
-
-    def __call__(self, signum, frame) -> None:
-        if self.requested and signum == signal.SIGINT:
-            raise KeyboardInterrupt
-        self.requested = True
-        print("\nbtc island: stopping after this generation", file=sys.stderr)
+        islands=len(args.peers) + 1, real_swarm=False, **population_overrides(args))
 
 
 class IslandRun:
@@ -252,7 +217,7 @@ def run(args: argparse.Namespace) -> int:
         store.add_island(island.index, f"{_hostname()} {transport.bound_endpoint}")
         one = IslandRun(island, evaluate, transport, store, directory, network)
         one.checkpoint()
-        stopper = _Stopper()
+        stopper = Stopper("btc island: stopping after this generation")
         previous = {s: signal.signal(s, stopper) for s in (signal.SIGINT, signal.SIGTERM)}
         try:
             def progress(report, wall) -> None:
