@@ -11,14 +11,13 @@ from __future__ import annotations
 
 import importlib.util
 import json
-import socket
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
+from netutil import cheap_evaluator, free_port, stop_processes
 
 from btlang.evolution.individual import ID_STRIDE
 from btlang.evolution.store import RunStore
@@ -26,22 +25,6 @@ from btlang.evolution.store import RunStore
 TIMEOUT_S = 60.0
 
 
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def cheap_evaluator(config):
-    """Bigger is fitter, plus scenario-dependent noise (no simulator, no compile time)."""
-    from btlang.ast import node_count
-
-    def evaluate(trees, scenario_ids):
-        size = np.array([node_count(t) for t in trees], dtype=np.float64)
-        noise = np.asarray(scenario_ids, dtype=np.float64) / 2.0**32 * 0.05
-        return size / 100.0 + noise
-
-    return evaluate
 
 
 def start(argv: list[str], cheap: bool) -> subprocess.Popen:
@@ -63,12 +46,7 @@ def finish(procs: dict[str, subprocess.Popen]) -> dict[str, str]:
             errors[name] = err = p.stderr.read().decode() if p.stderr else ""
             assert rc == 0, f"{name} exited {rc}: {err}"
     finally:
-        for p in procs.values():
-            if p.poll() is None:
-                p.kill()
-                p.wait()
-            if p.stderr:
-                p.stderr.close()
+        stop_processes(procs.values())
     return errors
 
 
@@ -147,12 +125,7 @@ def test_btc_evolve_with_btc_island_and_resume_reconnects(tmp_path):
         island.terminate()  # SIGTERM: stops after its generation in progress, exit 130
         assert island.wait(timeout=TIMEOUT_S) == 130
     finally:
-        for p in procs.values():
-            if p.poll() is None:
-                p.kill()
-                p.wait()
-            if p.stderr:
-                p.stderr.close()
+        stop_processes(procs.values())
 
     state = json.loads((ev_dir / "checkpoint.json").read_text())
     heard_after_resume = sum(h["remote_in"] for h in state["history"] if h["generation"] >= first)

@@ -14,14 +14,13 @@ import importlib.util
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
+from netutil import cheap_evaluator, free_port, stop_processes
 
 from btlang.evolution.store import RunStore
 
@@ -29,22 +28,6 @@ TIMEOUT_S = 40.0
 GENERATIONS = 40
 
 
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def cheap_evaluator(config):
-    """Bigger is fitter, plus scenario-dependent noise, so each island's best keeps changing."""
-    from btlang.ast import node_count
-
-    def evaluate(trees, scenario_ids):
-        size = np.array([node_count(t) for t in trees], dtype=np.float64)
-        noise = np.asarray(scenario_ids, dtype=np.float64) / 2.0**32 * 0.05
-        return size / 100.0 + noise
-
-    return evaluate
 
 
 def island_cmd(*args: str) -> list[str]:
@@ -106,10 +89,7 @@ def test_two_islands_exchange_through_kill_and_resume(tmp_path):
         wait(procs[1], "resumed island 1")
         wait(procs[0], "island 0")
     finally:
-        for p in procs:
-            if p.poll() is None:
-                p.kill()
-                p.wait()
+        stop_processes(procs)
 
     stores = [RunStore.open(out / f"island-{i}") for i in range(2)]
     try:
@@ -201,10 +181,7 @@ def test_btc_island_with_the_simulator(tmp_path):
         for i, p in enumerate(procs):
             wait(p, f"island {i}")
     finally:
-        for p in procs:
-            if p.poll() is None:
-                p.kill()
-                p.wait()
+        stop_processes(procs)
     for i in range(2):
         store = RunStore.open(out / f"island-{i}")
         try:

@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 import pytest
+from netutil import free_port, stop_processes
 
 from btlang.evolution.transport import (
     HubBridge,
@@ -32,11 +32,6 @@ from btlang.evolution.transport import (
 TIMEOUT_S = 15.0
 PUBLISH_EVERY_S = 0.02
 
-
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def peer(island: int, incarnation: int, ports: list[int], log: str, stop: str) -> None:
@@ -106,12 +101,7 @@ def test_islands_exchange_across_processes_through_kill_and_restart(tmp_path):
         for p in procs.values():
             assert p.wait(timeout=TIMEOUT_S) == 0
     finally:
-        for p in procs.values():
-            if p.poll() is None:
-                p.kill()
-                p.wait()
-            if p.stderr:
-                p.stderr.close()
+        stop_processes(procs.values())
 
 
 def test_zmq_transport_in_one_process():
