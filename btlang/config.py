@@ -1,9 +1,11 @@
 """Controller defaults: the numbers the tree semantics and the motor law use.
 
 Spec sections 2 and 3. The robot, arena, physics and task defaults live in
-``runtime.config``, which builds on this. Every number is overridable: pass a
-``ControllerConfig(...)`` with other values (the CLI's ``--config FILE`` reads a
-JSON object of field names).
+``runtime.config``, which builds on this. Every number is overridable: in code, pass a
+``ControllerConfig(...)`` with other values (``SimConfig(controller=...)``); from the CLI,
+``--model FILE`` (``btc sim``, ``equiv``, ``coverage``, ``compile``, ``evolve``, ``island``)
+reads a JSON model file whose ``"controller"`` section names fields of this class
+(``runtime.config.load_model``, docs/runtime.md).
 """
 
 from __future__ import annotations

@@ -2,7 +2,9 @@
 
 Each function builds (or reuses, per process and configuration) a ``Simulator``
 and runs the tree as given: evolved trees must already carry the
-``(sel avoiding ...)`` prefix (``btlang.ast.with_prefix``).
+``(sel avoiding ...)`` prefix (``btlang.ast.with_prefix``). ``model`` is an optional
+model-file dict (``runtime.config.load_model``) applied with ``SimConfig.with_model``;
+``None`` (the default) is the built-in model.
 """
 
 from __future__ import annotations
@@ -45,9 +47,10 @@ def simulate(
     backend: str = "bytecode",
     arch: str = "cpu",
     start: str = "random",
+    model: dict | None = None,
 ) -> EvalResult:
     """Run ``tree`` on every robot in ``sims`` scenarios (ids 0..sims-1)."""
-    config = SimConfig(robots=robots, seconds=seconds, profile=profile, start=start)
+    config = SimConfig(robots=robots, seconds=seconds, profile=profile, start=start).with_model(model)
     sim = _simulator(config, sims, backend, arch)
     return sim.evaluate([tree], np.zeros(sims, np.int64), np.arange(sims), seed)
 
@@ -62,9 +65,10 @@ def log_trajectory(
     backend: str = "bytecode",
     start: str = "random",
     arch: str = "cpu",
+    model: dict | None = None,
 ) -> TrajectoryLog:
     """The full per-tick log of one simulation of ``tree``."""
-    config = SimConfig(robots=robots, seconds=seconds, profile=profile, start=start)
+    config = SimConfig(robots=robots, seconds=seconds, profile=profile, start=start).with_model(model)
     sim = _simulator(config, 1, backend, arch)
     sim.reset(np.array([scenario]), seed)
     sim.load([tree], np.zeros(1, np.int64))
@@ -77,12 +81,18 @@ def log_trajectory(
 
 
 def tick_counts(
-    tree: Node, sims: int = 16, robots: int = 9, seconds: float = 60, seed: int = 0, profile: str = "fast"
+    tree: Node,
+    sims: int = 16,
+    robots: int = 9,
+    seconds: float = 60,
+    seed: int = 0,
+    profile: str = "fast",
+    model: dict | None = None,
 ) -> np.ndarray:
     """int64 per preorder node of ``tree``: ticks summed over robots, control steps and sims."""
     from btlang.ast import node_count
 
-    config = SimConfig(robots=robots, seconds=seconds, profile=profile)
+    config = SimConfig(robots=robots, seconds=seconds, profile=profile).with_model(model)
     sim = _simulator(config, sims, "bytecode", "cpu", count_ticks=True)
     sim.reset(np.arange(sims), seed)
     sim.load([tree], np.zeros(sims, np.int64))

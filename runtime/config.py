@@ -4,11 +4,19 @@ Every default number of the simulator lives here. ``SimConfig`` is the one value
 that selects a compiled simulator: two equal configs share one Taichi module.
 The controller numbers (v_max, avoid threshold, memory budget) come from
 ``btlang.config.ControllerConfig``.
+
+A *model file* (``--model FILE`` on ``btc sim``, ``equiv``, ``coverage``, ``compile``,
+``evolve`` and ``island``) overrides any of these numbers without code: ``load_model``
+reads and validates it, ``SimConfig.with_model`` applies it (docs/runtime.md).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import json
+import math
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
 
 from btlang.config import DEFAULT_CONTROLLER, ControllerConfig
 from btlang.errors import BtlangError
@@ -138,3 +146,120 @@ class SimConfig:
     def compile_key(self) -> tuple:
         """What the compiled module depends on (seconds and start do not matter)."""
         return (self.robots, self.dt, self.physics, self.robot, self.arena, self.controller, self.limits)
+
+    def with_model(self, model: dict | None) -> SimConfig:
+        """This configuration with a model's overrides applied (see ``load_model``).
+
+        ``robot``, ``arena`` and ``controller`` replace fields of those dataclasses; ``physics``
+        replaces fields of the named profile (``self.physics``), as ``physics_override``. An empty
+        or ``None`` model returns ``self`` unchanged."""
+        if not model:
+            return self
+        model = validate_model(model)
+        changes: dict[str, Any] = {}
+        for section, attr in (("robot", "robot"), ("arena", "arena"), ("controller", "controller")):
+            if model.get(section):
+                changes[attr] = replace(getattr(self, attr), **_as_fields(model[section]))
+        if model.get("physics"):
+            changes["physics_override"] = replace(self.physics, **_as_fields(model["physics"]))
+        return replace(self, **changes) if changes else self
+
+
+# --- model files ------------------------------------------------------------------------
+# section name -> the dataclass whose fields it overrides
+MODEL_SECTIONS: dict[str, type] = {
+    "robot": RobotModel,
+    "arena": ArenaConfig,
+    "controller": ControllerConfig,
+    "physics": PhysicsProfile,
+}
+_NOT_OVERRIDABLE = {"physics": {"name"}}  # the profile's name comes from --profile
+_TUPLE_LENGTHS = {"ir_angles": len(RobotModel().ir_angles), "camera_third_centres": 3}  # fixed by the sensors
+_AT_LEAST_ONE = {"substeps", "contact_iterations", "memory_budget_nodes"}
+
+
+def model_fields(section: str) -> dict[str, str]:
+    """Field name -> its type annotation (as text) for one model section."""
+    skip = _NOT_OVERRIDABLE.get(section, set())
+    return {f.name: str(f.type) for f in fields(MODEL_SECTIONS[section]) if f.name not in skip}
+
+
+def _number(value: object) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _check_value(where: str, name: str, kind: str, value: object) -> object:
+    """``value`` converted to the field's type (floats as float, tuples as lists), or BtlangError."""
+    if kind == "int":
+        if not isinstance(value, int) or isinstance(value, bool):
+            raise BtlangError(f"{where}.{name}: expected a whole number, got {json.dumps(value)}")
+        if name in _AT_LEAST_ONE and value < 1:
+            raise BtlangError(f"{where}.{name}: must be at least 1, got {value}")
+        if name == "latency" and value not in (0, 1):
+            raise BtlangError(f"{where}.{name}: must be 0 or 1, got {value}")
+        return value
+    if kind == "float":
+        if not _number(value):
+            raise BtlangError(f"{where}.{name}: expected a number, got {json.dumps(value)}")
+        return float(value)  # type: ignore[arg-type]
+    if kind.startswith("tuple"):
+        if not isinstance(value, list) or not value or not all(_number(v) for v in value):
+            raise BtlangError(f"{where}.{name}: expected a non-empty list of numbers, "
+                              f"got {json.dumps(value)}")
+        want = _TUPLE_LENGTHS.get(name)
+        if want is not None and len(value) != want:
+            raise BtlangError(f"{where}.{name}: expected {want} numbers, got {len(value)}")
+        return [float(v) for v in value]
+    raise BtlangError(f"{where}.{name}: a {kind} field cannot be set from a model file")
+
+
+def validate_model(data: object, origin: str = "model") -> dict:
+    """A checked, normalised copy of a model (JSON-ready: lists, not tuples).
+
+    Keys starting with ``_`` (e.g. ``"_comment"``) are ignored at both levels. An unknown
+    section or field, or a value of the wrong type, is a BtlangError naming it."""
+    if not isinstance(data, dict):
+        raise BtlangError(f"{origin}: a model must be a JSON object of sections, got {type(data).__name__}")
+    out: dict[str, dict] = {}
+    for section, values in data.items():
+        if not isinstance(section, str) or section.startswith("_"):
+            continue
+        if section not in MODEL_SECTIONS:
+            raise BtlangError(f"{origin}: unknown model section {section!r} "
+                              f"(choose from {', '.join(MODEL_SECTIONS)})")
+        if not isinstance(values, dict):
+            raise BtlangError(f"{origin}: section {section!r} must be a JSON object of field names, "
+                              f"got {json.dumps(values)}")
+        legal = model_fields(section)
+        checked: dict[str, object] = {}
+        for name, value in values.items():
+            if name.startswith("_"):
+                continue
+            if name not in legal:
+                raise BtlangError(f"{origin}: unknown field {name!r} in section {section!r} "
+                                  f"(choose from {', '.join(legal)})")
+            checked[name] = _check_value(f"{origin}: {section}", name, legal[name], value)
+        if checked:
+            out[section] = checked
+    return out
+
+
+def load_model(path: str | Path) -> dict:
+    """Read and validate a model file: a JSON object with optional sections ``robot``,
+    ``arena``, ``controller`` and ``physics`` (each an object of field overrides;
+    ``physics`` applies on top of the named profile). Errors are BtlangError."""
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as e:
+        raise BtlangError(f"{path}: cannot read model file: {e.strerror or e}") from None
+    except UnicodeDecodeError:
+        raise BtlangError(f"{path}: model file is not UTF-8 text") from None
+    try:
+        data = json.loads(text)
+    except ValueError as e:
+        raise BtlangError(f"{path}: model file is not valid JSON: {e}") from None
+    return validate_model(data, origin=str(path))
+
+
+def _as_fields(values: dict) -> dict:
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}

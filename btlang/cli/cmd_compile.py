@@ -1,7 +1,8 @@
 """``btc compile FILE -o OUT.py``: emit the specialised Taichi simulator for one tree (code generation).
 
 OUT.py is a complete, importable module (import it after ``ti.init``): the
-physics and sensors of the default configuration (or ``--robots``/``--profile``)
+physics and sensors of the default configuration (or ``--robots``/``--profile``, and
+``--model FILE``'s robot, arena, controller and physics numbers)
 and one ``ti.func`` per tree node, with a header naming the tree and the tool
 that produced it. Without ``-o`` the source goes to standard output.
 """
@@ -14,7 +15,7 @@ import sys
 
 from btlang.cli.cmd_check import load_program
 from btlang.errors import BtlangError
-from runtime.config import PROFILES, SimConfig
+from runtime.config import PROFILES, SimConfig, load_model
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -23,9 +24,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--robots", type=int, default=SimConfig().robots, help="swarm size (default 9)")
     parser.add_argument("--profile", choices=sorted(PROFILES), default="fast", help="physics profile")
     parser.add_argument("--sims", type=int, default=1024, help="simulation slots to allocate (default 1024)")
+    parser.add_argument("--model", metavar="FILE",
+                        help="a JSON model file overriding robot, arena, controller and physics numbers")
 
 
-def source_for(tree, config: SimConfig, sims: int, origin: str) -> str:
+def source_for(tree, config: SimConfig, sims: int, origin: str, model_file: str | None = None) -> str:
     from btlang.codegen import module, specialised
     from btlang.parser import to_text
 
@@ -34,7 +37,8 @@ def source_for(tree, config: SimConfig, sims: int, origin: str) -> str:
         "Specialised Taichi simulator: physics and sensors from btlang/codegen/simulation_template.py,\n"
         "one ti.func per tree node below the CONTROLLER marker. Import after ti.init(...)\n"
         "(btlang must be importable), call init_tables(), then the kernels.\n"
-        f"Configuration: {config.robots} robots, profile {config.profile!r}, {sims} simulation slots.\n\n"
+        f"Configuration: {config.robots} robots, profile {config.profile!r}, {sims} simulation slots"
+        + (f", model {model_file}" if model_file else "") + ".\n\n"
         "Tree:\n" + to_text(tree)
     )
     consts = module.constants(config, sims, 1)
@@ -45,7 +49,9 @@ def run(args: argparse.Namespace) -> int:
     tree = load_program(args.file).root
     if not 1 <= args.robots <= 16 or args.sims < 1:
         raise BtlangError("--robots must be 1..16 and --sims at least 1")
-    src = source_for(tree, SimConfig(robots=args.robots, profile=args.profile), args.sims, args.file)
+    model = load_model(args.model) if args.model else None
+    config = SimConfig(robots=args.robots, profile=args.profile).with_model(model)
+    src = source_for(tree, config, args.sims, args.file, args.model)
     if not args.output:
         sys.stdout.write(src)
         return 0

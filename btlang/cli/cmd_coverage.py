@@ -2,7 +2,8 @@
 
 Uses ``runtime.api.tick_counts``. A node that was never ticked is *empirical*
 dead code: it did not run in these scenarios but may in others, so it is
-reported apart from what the sound reducer removes (``btc reduce``).
+reported apart from what the sound reducer removes (``btc reduce``). ``--model FILE``
+simulates with a model file's numbers (``runtime.config.load_model``).
 """
 
 from __future__ import annotations
@@ -30,6 +31,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seconds", type=float, default=60.0, metavar="T", help="seconds per run (default 60)")
     p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     p.add_argument("--evolved", action="store_true", help="FILE holds only the evolved part")
+    p.add_argument("--model", metavar="FILE",
+                   help="a JSON model file overriding robot, arena, controller and physics numbers")
 
 
 def never_ticked(tree: Node, counts: np.ndarray) -> list[tuple[int, Node]]:
@@ -72,7 +75,10 @@ def run(args: argparse.Namespace) -> int:
         from runtime.api import tick_counts  # type: ignore[import-not-found]
     except ImportError as e:
         raise BtlangError(f"the simulator is not available (runtime.api: {e})") from None
+    from runtime.config import load_model
+
+    model = load_model(args.model) if args.model else None
     counts = np.asarray(tick_counts(tree, sims=args.sims, robots=args.robots, seconds=args.seconds,
-                                    seed=args.seed))
+                                    seed=args.seed, model=model))
     print("\n".join(report(tree, counts, args.sims)))
     return 0

@@ -4,7 +4,8 @@ Simulates the trees with identical seeds (``runtime.api.log_trajectory``) and
 compares the full trajectory logs tick by tick: poses of all objects, every
 sensor input and wheel output (``btlang.reducer.equiv``). Prints
 ``equivalent over K seeds`` (exit 0) or the first divergence (exit 1). With
-``--group`` it sorts many trees into functionally identical groups.
+``--group`` it sorts many trees into functionally identical groups. ``--model FILE``
+simulates both trees with a model file's robot, arena, controller and physics numbers.
 """
 
 from __future__ import annotations
@@ -30,8 +31,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--profile", default="fast", help="physics profile (default fast)")
     p.add_argument("--backend", default="bytecode", help="simulator backend (default bytecode)")
     p.add_argument("--status", action="store_true", help="also compare the root status of every robot")
+    p.add_argument("--model", metavar="FILE",
+                   help="a JSON model file overriding robot, arena, controller and physics numbers")
     p.add_argument("--evolved", action="store_true",
                    help="the files hold only evolved parts: run each under (sel avoiding ...)")
+
+
+def _logger(args: argparse.Namespace) -> equiv.Logger:
+    from runtime.config import load_model
+
+    model = load_model(args.model) if args.model else None
+    return equiv.simulator_logger(args.robots, args.seconds, args.profile, args.backend, model=model)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -44,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
         trees = [with_prefix(t) for t in trees]
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     quantities = equiv.QUANTITIES + (equiv.OPTIONAL_QUANTITIES if args.status else ())
-    log = equiv.simulator_logger(args.robots, args.seconds, args.profile, args.backend)
+    log = _logger(args)
     if args.group:
         groups = equiv.group_equivalent(trees, seeds, log, quantities)
         print(f"{len(groups)} group(s) over {len(seeds)} seeds "

@@ -7,7 +7,8 @@ checkpoint after every generation (``DIR/checkpoint.json``), and at the end
 ``DIR/best.bt`` (the fittest tree, as the robot runs it) and ``DIR/best.reduced.bt`` (its
 reduction). Ctrl-C stops after the generation in progress (press twice to abandon it);
 ``btc evolve --resume DIR`` continues exactly where the run stopped. Defaults are the
-paper's; see ``docs/evolution.md``.
+paper's; see ``docs/evolution.md``. ``--model FILE`` changes the simulated robots, arena,
+controller and physics for the whole run (saved in the checkpoint and reused by ``--resume``).
 
 ``--bind ADDR --peer ADDR...`` joins this process's islands to islands on other machines
 over ZeroMQ (other ``btc evolve`` or ``btc island`` processes): every generation the local
@@ -74,7 +75,8 @@ def _check_simulation(config: EAConfig) -> None:
     from runtime.config import SimConfig
 
     for profile, start in ((config.profile, "random"), (config.real_profile, config.real_start)):
-        sim = SimConfig(robots=config.robots, seconds=config.seconds, profile=profile, start=start)
+        sim = SimConfig(robots=config.robots, seconds=config.seconds, profile=profile,
+                        start=start).with_model(config.model)
         sim.physics  # noqa: B018 (validates the profile name)
         if sim.ticks < 1:
             raise BtlangError(f"--seconds {config.seconds:g} is shorter than one control step ({sim.dt}s)")
@@ -196,7 +198,7 @@ def run(args: argparse.Namespace) -> int:
         if args.out and Path(args.out) != Path(args.resume):
             raise UsageError("--resume DIR continues in DIR; do not give --out as well")
         changed = [name for name in ("islands", "island_offset", "pop", "elite", "seconds", "robots", "seed",
-                                     "profile", "backend", "arch", "swap_every", "real_swarm")
+                                     "profile", "backend", "arch", "swap_every", "real_swarm", "model")
                    if getattr(args, name) is not None]
         if changed:
             flag = "--" + changed[0].replace("_", "-")

@@ -147,7 +147,8 @@ def _open(args: argparse.Namespace):
     if args.resume:
         if args.out and Path(args.out) != Path(args.resume):
             raise UsageError("--resume DIR continues in DIR; do not give --out as well")
-        changed = [n for n in ("pop", "elite", "seconds", "robots", "seed", "profile", "backend", "arch")
+        changed = [n for n in ("pop", "elite", "seconds", "robots", "seed", "profile", "backend", "arch",
+                               "model")
                    if getattr(args, n) is not None]
         if changed:
             raise UsageError(f"--resume keeps the run's settings; cannot change --{changed[0]}")

@@ -5,7 +5,8 @@ stored with their ``(sel avoiding ...)`` prefix, and a hand-written tree that
 should avoid collisions must include it. Prints the mean and standard deviation
 of f_raw over K simulations (scenario ids 0..K-1); ``--json`` prints
 ``{"fitness_mean", "fitness_std", "fitness": [...], ...}``; ``--log PATH``
-writes the trajectory log (.npz) of the first simulation.
+writes the trajectory log (.npz) of the first simulation. ``--model FILE`` overrides the
+robot, arena, controller and physics numbers (``runtime.config.load_model``).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import numpy as np
 
 from btlang.cli.cmd_check import load_program
 from btlang.errors import BtlangError, UsageError
-from runtime.config import PROFILES, SimConfig
+from runtime.config import PROFILES, SimConfig, load_model
 
 
 def _positive_int(text: str) -> int:
@@ -38,6 +39,9 @@ def _positive_float(text: str) -> float:
     if not v > 0:
         raise argparse.ArgumentTypeError(f"expected a positive number, got {text}")
     return v
+
+
+MODEL_WHAT = "robot, arena, controller and physics numbers (docs/runtime.md)"
 
 
 def add_simulation_arguments(parser: argparse.ArgumentParser) -> None:
@@ -70,6 +74,7 @@ def add_simulation_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--arch", choices=("cpu", "cuda"), default="cpu", help="Taichi architecture (default cpu)"
     )
+    parser.add_argument("--model", metavar="FILE", help=f"a JSON model file overriding {MODEL_WHAT}")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -84,6 +89,7 @@ def run(args: argparse.Namespace) -> int:
     tree = load_program(args.file).root
     if args.robots > 16:
         raise UsageError("--robots must be 1..16")
+    model = load_model(args.model) if args.model else None
     from runtime import api
 
     res = api.simulate(
@@ -96,6 +102,7 @@ def run(args: argparse.Namespace) -> int:
         backend=args.backend,
         arch=args.arch,
         start=args.start,
+        model=model,
     )
     fitness = [float(x) for x in res.f_raw]
     out = {
@@ -110,6 +117,7 @@ def run(args: argparse.Namespace) -> int:
         "seed": args.seed,
         "profile": args.profile,
         "backend": args.backend,
+        "model": args.model,
     }
     if args.log:
         log = api.log_trajectory(
@@ -122,6 +130,7 @@ def run(args: argparse.Namespace) -> int:
             backend=args.backend,
             start=args.start,
             arch=args.arch,
+            model=model,
         )
         try:
             log.save(args.log)
@@ -134,7 +143,7 @@ def run(args: argparse.Namespace) -> int:
         print(
             f"{args.file}: fitness {out['fitness_mean']:.4f} +- {out['fitness_std']:.4f} "
             f"over {args.sims} sims ({args.robots} robots, {args.seconds:g} s, "
-            f"{args.profile}, {args.backend})"
+            f"{args.profile}, {args.backend}{', model ' + args.model if args.model else ''})"
         )
         if args.log:
             print(f"trajectory log of sim 0: {args.log}")

@@ -33,6 +33,9 @@ def add_population_options(p: argparse.ArgumentParser, per: str = "") -> None:
     p.add_argument("--backend", choices=["bytecode", "specialised"],
                    help=f"simulator backend (default {d.backend})")
     p.add_argument("--arch", choices=["cpu", "cuda"], help=f"Taichi arch (default {d.arch})")
+    p.add_argument("--model", metavar="FILE",
+                   help="a JSON model file overriding robot, arena, controller and physics numbers of "
+                        "every simulation (docs/runtime.md; kept for --resume)")
 
 
 def population_overrides(args: argparse.Namespace) -> dict:
@@ -42,12 +45,17 @@ def population_overrides(args: argparse.Namespace) -> dict:
     if pop is not None and elite is None:
         elite = max(1, round(pop * DEFAULTS.elite / DEFAULTS.pop))
     migrants = None
+    model = None
+    if args.model:
+        from runtime.config import load_model
+
+        model = load_model(args.model)
     if pop is not None:
         migrants = min(DEFAULTS.migrants, max(1, pop - (elite or 1)))
     return dict(
         pop=pop, elite=elite, migrants=migrants, generations=args.generations, minutes=args.minutes,
         seconds=args.seconds, robots=args.robots, seed=args.seed, profile=args.profile,
-        backend=args.backend, arch=args.arch,
+        backend=args.backend, arch=args.arch, model=model,
     )
 
 

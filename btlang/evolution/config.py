@@ -6,12 +6,15 @@ islands exchanging their fittest, 8 migrants kept per source, a "real" swarm tha
 each island's fittest tree every 2 minutes of a 16-minute experiment). ``btc evolve``
 overrides fields from its flags; checkpoints and the run store keep ``to_dict()``.
 ``island_offset`` numbers this process's islands when several machines evolve together.
+``model`` holds a model file's overrides (``runtime.config.load_model``; ``--model FILE``)
+for every simulation of the run, evaluations and real swarm alike; it is saved with the
+rest, so ``--resume`` simulates the same robots.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 
 from btlang.config import DEFAULT_CONTROLLER
 from btlang.errors import BtlangError
@@ -59,6 +62,10 @@ class EAConfig:
     swap_every: float = 120.0  # seconds of experiment time between controller loads
     real_profile: str = "reality"
     real_start: str = "left"
+    # --- the simulated model ---------------------------------------------------------------
+    # Overrides of the robot, arena, controller and physics numbers (a validated model file,
+    # runtime.config.load_model); empty: the built-in model. Not part of the hash.
+    model: dict = field(default_factory=dict, hash=False)
 
     def __post_init__(self) -> None:
         checks = [
@@ -84,6 +91,10 @@ class EAConfig:
         for ok, message in checks:
             if not ok:
                 raise BtlangError(f"bad evolution setting: {message}")
+        if self.model:
+            from runtime.config import validate_model
+
+            object.__setattr__(self, "model", validate_model(self.model, origin="model"))
 
     @property
     def total_generations(self) -> int:

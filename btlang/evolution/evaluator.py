@@ -7,7 +7,8 @@ of one simulation of its scenario; the result is
 simulator is compiled once; a call only uploads the trees (identical trees are uploaded
 once and shared through ``tree_of_sim``). The in-process driver passes ALL islands'
 trees in one call, so one generation is one simulator launch (or a few, when more
-simulations are asked for than ``max_sims``).
+simulations are asked for than ``max_sims``). The simulator's robot, arena, controller
+and physics numbers are ``config.model``'s (``SimConfig.with_model``; empty: the defaults).
 """
 
 from __future__ import annotations
@@ -27,8 +28,13 @@ class SimulatorEvaluator:
 
         self.config = config
         self.max_sims = int(max_sims)
-        self.sim_config = SimConfig(robots=config.robots, seconds=config.seconds, profile=config.profile)
+        self.sim_config = SimConfig(robots=config.robots, seconds=config.seconds,
+                                    profile=config.profile).with_model(config.model)
         self.simulator = Simulator(self.sim_config, self.max_sims, backend=config.backend, arch=config.arch)
+        # The derating's budget: EAConfig.budget, unless the model sets the controller's
+        # memory_budget_nodes (the size limit of evolved trees stays EAConfig.size_limit).
+        controller = config.model.get("controller", {})
+        self.budget = int(controller.get("memory_budget_nodes", config.budget))
         self.simulations = 0  # simulations run so far
         self.seconds = 0.0  # wall time spent in the simulator
 
@@ -53,5 +59,5 @@ class SimulatorEvaluator:
         self.seconds += time.perf_counter() - start
         self.simulations += len(trees)
         counts = np.array([node_count(t) for t in trees], dtype=np.float64)
-        f_evo = evo_fitness(result.f_raw, result.sum_dx, counts, self.config.budget)
+        f_evo = evo_fitness(result.f_raw, result.sum_dx, counts, self.budget)
         return np.asarray(f_evo, dtype=np.float64)

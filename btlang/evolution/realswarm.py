@@ -10,7 +10,8 @@ segment. Its real fitness is f_raw over the segment (paper Table 2). Each segmen
 trajectory log is saved next to the run store.
 
 The swarm's state is not checkpointed: a resumed run replays the recorded segments
-(same trees, same seed), which puts the swarm back exactly where it was.
+(same trees, same seed), which puts the swarm back exactly where it was. Its robots, arena, controller and the
+physics overrides (on top of ``real_profile``) come from ``config.model``, as for the islands.
 """
 
 from __future__ import annotations
@@ -74,7 +75,8 @@ class RealSwarm:
 
         self.config = config
         self.sim_config = SimConfig(robots=config.robots, seconds=config.swap_every,
-                                    profile=config.real_profile, start=config.real_start)
+                                    profile=config.real_profile,
+                                    start=config.real_start).with_model(config.model)
         self.simulator = Simulator(self.sim_config, 1, backend=config.backend, arch=config.arch,
                                    max_trees=config.robots)
         self.ticks = round(config.swap_every / self.sim_config.dt)

@@ -123,8 +123,9 @@ def group_equivalent(trees: Sequence[Node], seeds: Sequence[int], log: Logger,
 
 
 def simulator_logger(robots: int = DEFAULT_ROBOTS, seconds: float = DEFAULT_SECONDS,
-                     profile: str = "fast", backend: str = "bytecode") -> Logger:
-    """``log(tree, seed)`` through ``runtime.api.log_trajectory``."""
+                     profile: str = "fast", backend: str = "bytecode", model: dict | None = None) -> Logger:
+    """``log(tree, seed)`` through ``runtime.api.log_trajectory`` (``model``: a model file's
+    overrides, from ``runtime.config.load_model``)."""
     try:
         from runtime.api import log_trajectory  # type: ignore[import-not-found]
     except ImportError as e:
@@ -132,7 +133,7 @@ def simulator_logger(robots: int = DEFAULT_ROBOTS, seconds: float = DEFAULT_SECO
 
     def log(tree: Node, seed: int) -> object:
         return log_trajectory(tree, robots=robots, seconds=seconds, seed=seed, profile=profile,
-                              backend=backend)
+                              backend=backend, model=model)
 
     return log
 

@@ -1,0 +1,195 @@
+"""Model files (``--model FILE``): loading and validation, applying them to ``SimConfig``,
+their effect on a simulation, and how evolution keeps them (runtime.config, spec section 3)."""
+
+import json
+import subprocess
+import sys
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from btlang.cli.main import build_parser, main
+from btlang.errors import BtlangError
+from btlang.evolution.config import EAConfig
+from runtime.config import PROFILES, SimConfig, load_model, validate_model
+
+PUSHER = "examples/pusher.bt"
+EXAMPLE = "examples/model.json"
+BIG_FRISBEE = {"arena": {"frisbee_diameter": 0.4}}
+TINY = dict(robots=2, seconds=10, sims=8, seed=0)  # some of these 8 runs touch the frisbee
+
+
+def _write(tmp_path, text: str, name: str = "model.json") -> str:
+    path = tmp_path / name
+    path.write_text(text)
+    return str(path)
+
+
+# --- loading and validation --------------------------------------------------------------
+def test_example_model_loads_and_comments_are_ignored():
+    model = load_model(EXAMPLE)
+    assert set(model) == {"robot", "arena", "controller", "physics"}
+    assert model["robot"] == {"ir_range": 0.045}
+    assert model["arena"] == {"frisbee_diameter": 0.3}
+    assert model["controller"] == {"avoid_threshold": 0.05}
+    assert model["physics"] == {"frisbee_friction": 12.0}
+    assert "_comment" not in json.dumps(model)
+
+
+@pytest.mark.parametrize("text, expected", [
+    ('{"robots": {}}', "unknown model section 'robots' (choose from robot, arena, controller, physics)"),
+    ('{"robot": {"ir_rang": 0.1}}', "unknown field 'ir_rang' in section 'robot' (choose from diameter,"),
+    ('{"physics": {"name": "reality"}}', "unknown field 'name' in section 'physics'"),
+    ('{"arena": {"frisbee_diameter": "big"}}', 'arena.frisbee_diameter: expected a number, got "big"'),
+    ('{"arena": {"frisbee_diameter": true}}', "arena.frisbee_diameter: expected a number, got true"),
+    ('{"physics": {"substeps": 2.5}}', "physics.substeps: expected a whole number, got 2.5"),
+    ('{"physics": {"substeps": 0}}', "physics.substeps: must be at least 1"),
+    ('{"physics": {"latency": 2}}', "physics.latency: must be 0 or 1"),
+    ('{"robot": {"ir_angles": [1, 2]}}', "robot.ir_angles: expected 8 numbers, got 2"),
+    ('{"robot": {"camera_third_centres": 5}}', "expected a non-empty list of numbers"),
+    ('{"robot": 0.1}', "section 'robot' must be a JSON object"),
+    ('[1, 2]', "a model must be a JSON object of sections, got list"),
+    ('{"robot": {"ir_range": 0.1,}}', "model file is not valid JSON"),
+])
+def test_bad_models_are_clear_errors(tmp_path, text, expected):
+    path = _write(tmp_path, text)
+    with pytest.raises(BtlangError) as e:
+        load_model(path)
+    assert expected in str(e.value)
+    assert str(e.value).startswith(path)
+
+
+def test_missing_model_file_is_a_clear_error(tmp_path):
+    with pytest.raises(BtlangError, match="cannot read model file"):
+        load_model(tmp_path / "absent.json")
+
+
+def test_ints_are_accepted_for_floats_and_normalised():
+    model = validate_model({"arena": {"frisbee_diameter": 1}, "robot": {"ir_angles": list(range(8))}})
+    assert model == {"arena": {"frisbee_diameter": 1.0}, "robot": {"ir_angles": [float(i) for i in range(8)]}}
+    assert isinstance(model["arena"]["frisbee_diameter"], float)
+
+
+def test_cli_bad_model_exits_1_without_a_traceback(tmp_path):
+    bad = _write(tmp_path, '{"arena": {"frisbee_size": 1}}', "bad.json")
+    proc = subprocess.run([sys.executable, "-m", "btlang.cli.main", "sim", PUSHER, "--model", bad],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 1
+    assert "Traceback" not in proc.stderr
+    assert f"btc sim: error: {bad}: unknown field 'frisbee_size' in section 'arena'" in proc.stderr
+    not_json = _write(tmp_path, "robot: {}", "bad2.json")
+    for cmd in (["sim", PUSHER], ["compile", PUSHER], ["coverage", PUSHER], ["equiv", PUSHER, PUSHER],
+                ["evolve", "--out", str(tmp_path / "run")]):
+        assert main([*cmd, "--model", not_json]) == 1, cmd
+    assert not (tmp_path / "run").exists()
+
+
+# --- applying a model ------------------------------------------------------------------
+def test_with_model_replaces_fields_and_changes_the_compile_key():
+    base = SimConfig(robots=2, seconds=3)
+    assert base.with_model(None) is base and base.with_model({}) is base
+    cfg = base.with_model(load_model(EXAMPLE))
+    assert cfg.robot == replace(base.robot, ir_range=0.045)
+    assert cfg.arena.frisbee_diameter == 0.3 and cfg.arena.half_x == base.arena.half_x
+    assert cfg.controller.avoid_threshold == 0.05 and cfg.controller.v_max == base.controller.v_max
+    assert cfg.physics == replace(PROFILES["fast"], frisbee_friction=12.0)
+    assert cfg.compile_key() != base.compile_key()
+    # physics overrides apply on top of the chosen profile
+    real = SimConfig(profile="reality").with_model({"physics": {"frisbee_friction": 1.0}})
+    assert real.physics == replace(PROFILES["reality"], frisbee_friction=1.0)
+    # a tuple field from JSON lists
+    angles = SimConfig().with_model({"robot": {"ir_angles": [10, 45, 90, 135, -135, -90, -45, -10]}})
+    assert angles.robot.ir_angles == (10.0, 45.0, 90.0, 135.0, -135.0, -90.0, -45.0, -10.0)
+    with pytest.raises(BtlangError, match="unknown model section"):
+        base.with_model({"walls": {}})
+
+
+def test_compile_writes_the_model_into_the_constants(tmp_path, capsys):
+    out = tmp_path / "k.py"
+    assert main(["compile", PUSHER, "-o", str(out), "--model", EXAMPLE]) == 0
+    src = out.read_text()
+    assert "DISC_RADIUS = 0.15\n" in src and "IR_RANGE = 0.045\n" in src
+    assert "model examples/model.json" in src
+    assert main(["compile", PUSHER, "-o", str(out)]) == 0
+    assert "DISC_RADIUS = 0.11\n" in out.read_text()
+
+
+# --- the model changes the simulation; no model is today's simulation ----------------------
+def test_a_model_changes_the_simulation_and_no_model_does_not():
+    from btlang.cli.cmd_check import load_program
+    from runtime import api
+
+    tree = load_program(PUSHER).root
+    today = api.simulate(tree, **TINY).sum_dx
+    assert np.any(today != 0)  # the test means something: the frisbee moved in some runs
+    np.testing.assert_array_equal(api.simulate(tree, **TINY, model=None).sum_dx, today)
+    np.testing.assert_array_equal(api.simulate(tree, **TINY, model={}).sum_dx, today)
+    bigger = api.simulate(tree, **TINY, model=BIG_FRISBEE).sum_dx
+    assert not np.array_equal(bigger, today)
+
+
+def test_cli_sim_with_a_model(tmp_path, capsys):
+    args = ["sim", PUSHER, "--robots", "2", "--seconds", "10", "--sims", "8", "--json"]
+    assert main(args) == 0
+    plain = json.loads(capsys.readouterr().out)
+    path = _write(tmp_path, json.dumps(dict(BIG_FRISBEE, _comment="bigger frisbee")))
+    assert main([*args, "--model", path]) == 0
+    modelled = json.loads(capsys.readouterr().out)
+    assert plain["model"] is None and modelled["model"] == path
+    assert modelled["sum_dx"] != plain["sum_dx"]
+
+
+# --- evolution keeps the model ----------------------------------------------------------------
+def test_eaconfig_model_round_trips_and_defaults_to_empty():
+    assert EAConfig().model == {} and "model" in EAConfig().to_dict()
+    config = EAConfig(model=load_model(EXAMPLE))
+    saved = json.loads(json.dumps(config.to_dict()))  # as the checkpoint and run store keep it
+    assert EAConfig.from_dict(saved) == config
+    assert EAConfig.from_dict({k: v for k, v in saved.items() if k != "model"}) == EAConfig()  # old runs
+    assert hash(config) == hash(EAConfig())  # still hashable; the model is not part of the hash
+    assert config.with_overrides(model=None) == config
+    with pytest.raises(BtlangError, match="unknown model section"):
+        EAConfig(model={"arenas": {}})
+
+
+def test_evolve_and_island_take_the_model(tmp_path):
+    from btlang.cli import cmd_evolve, cmd_island
+
+    parser, _ = build_parser()
+    args = parser.parse_args(["evolve", "--model", EXAMPLE])
+    assert cmd_evolve._config(args).model == load_model(EXAMPLE)
+    assert cmd_evolve._config(parser.parse_args(["evolve"])) == EAConfig()
+    args = parser.parse_args(["island", "--bind", "tcp://127.0.0.1:0", "--model", EXAMPLE])
+    assert cmd_island._config(args).model == load_model(EXAMPLE)
+    # --resume keeps the run's model
+    assert main(["evolve", "--resume", str(tmp_path), "--model", EXAMPLE]) == 2
+    assert main(["island", "--resume", str(tmp_path), "--model", EXAMPLE]) == 2
+
+
+def test_evaluator_and_real_swarm_simulate_the_model(monkeypatch):
+    import runtime.simulator
+    from btlang.evolution.evaluator import SimulatorEvaluator
+    from btlang.evolution.realswarm import RealSwarm
+
+    built = []
+
+    class Recorder:  # stands in for the Taichi simulator: records the config it was given
+        def __init__(self, config, *args, **kwargs):
+            built.append(config)
+
+    monkeypatch.setattr(runtime.simulator, "Simulator", Recorder)
+    model = load_model(EXAMPLE)
+    config = EAConfig(robots=2, seconds=3, model=model)
+    SimulatorEvaluator(config, max_sims=4)
+    RealSwarm(config)
+    evo, real = built
+    assert evo == SimConfig(robots=2, seconds=3, profile="fast").with_model(model)
+    swarm = SimConfig(robots=2, seconds=config.swap_every, profile="reality", start="left")
+    assert real == swarm.with_model(model)
+    assert real.physics == replace(PROFILES["reality"], frisbee_friction=12.0)
+    built.clear()
+    assert SimulatorEvaluator(EAConfig(robots=2, seconds=3), max_sims=4).budget == EAConfig().budget
+    assert built == [SimConfig(robots=2, seconds=3, profile="fast")]
+    budget = EAConfig(model={"controller": {"memory_budget_nodes": 100}})
+    assert SimulatorEvaluator(budget, max_sims=4).budget == 100  # the model's memory budget derates
