@@ -250,6 +250,18 @@ def test_tick_prints_status_wheels_registers_and_acting_node(tmp_path, capsys):
     )
 
 
+def test_tick_shows_the_memory_of_seqm_and_repeat(tmp_path, capsys):
+    p = write(tmp_path, "t.bt", "(seqm (repeat 2 (movcv vgoal 1 0)) running)")
+    code, out, _ = run(capsys, "tick", p, "--ticks", "3")
+    assert code == 0
+    memory = [line.split("  memory ")[1] for line in out.splitlines()]
+    # tick 0: repeat has counted 1 of 2 (R), seqm waits at child 1; tick 1: repeat done and
+    # reset, seqm resumes at its running child 2 from then on.
+    assert memory == ["1:seqm@1 2:repeat 1/2", "1:seqm@2 2:repeat 0/2", "1:seqm@2 2:repeat 0/2"]
+    code, out, _ = run(capsys, "tick", p, "--ticks", "2", "--json")
+    assert [json.loads(line)["memory"] for line in out.splitlines()] == [{"0": 0, "1": 1}, {"0": 1, "1": 0}]
+
+
 def test_tick_derives_vprox_and_vblue_from_raw_sensors(tmp_path, capsys):
     p = write(tmp_path, "t.bt", "(seq (movv vgoal vprox) (movv vscr vblue))")
     code, out, _ = run(

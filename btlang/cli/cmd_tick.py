@@ -3,7 +3,9 @@
 Ticks the file's tree with the reference interpreter (``btlang.interpreter``) on
 given sensor values and prints, per tick, the root status, the wheel speeds,
 the writable registers and the acting node (the last one that wrote ``vgoal``,
-as ``LINE:op`` with ``LINE`` the line of ``btc show``'s outline).
+as ``LINE:op`` with ``LINE`` the line of ``btc show``'s outline) and, for a tree
+with memory nodes, their memory (``4:seqm@2``: resumes at its 2nd child;
+``7:repeat 1/3``: has counted 1 success of 3).
 
 Sensor values are a JSON object (one tick's inputs, used for every tick) or a
 JSON list of objects (one per tick; the last one is held if ``--ticks`` asks
@@ -27,7 +29,7 @@ import numpy as np
 from btlang.cli.cmd_check import load_program
 from btlang.errors import BtlangError, UsageError
 from btlang.f32math import REG_LIMIT, cos_sin_deg
-from btlang.interpreter import Interpreter, Sensors, TickResult, flatten
+from btlang.interpreter import FlatNode, Interpreter, Sensors, TickResult, flatten
 from btlang.nodes import STATUS_NAMES, WRITABLE
 from runtime.config import RobotModel
 
@@ -126,12 +128,27 @@ def read_sensors(text: str) -> list[Sensors]:
     return [sensors_from_json(value)]
 
 
-def tick_line(t: int, r: TickResult, ops: list[str]) -> str:
+def memory_text(flat: tuple[FlatNode, ...], memory: dict[int, int]) -> str:
+    """The memory of every seqm/selm/repeat node, by outline line (as ``btc show`` numbers
+    them): ``4:seqm@2`` resumes at its 2nd child, ``7:repeat 1/3`` has counted 1 of 3."""
+    parts = []
+    for f in flat:
+        if not f.node.kind.memory:
+            continue
+        m = memory.get(f.index, 0)
+        if f.node.op == "repeat":
+            parts.append(f"{f.index + 1}:repeat {m}/{int(f.node.args[0])}")
+        else:
+            parts.append(f"{f.index + 1}:{f.node.op}@{m + 1}")
+    return " ".join(parts)
+
+
+def tick_line(t: int, r: TickResult, ops: list[str], memory: str = "") -> str:
     regs = "  ".join(f"{name} ({fmt(r.regs[name][0])}, {fmt(r.regs[name][1])})" for name in WRITABLE)
     acting = f"{r.acting + 1}:{ops[r.acting]}" if r.acting >= 0 else "-"
     return (
         f"tick {t}  status {STATUS_NAMES[r.status]}  left {fmt(r.left)}  right {fmt(r.right)}  "
-        f"{regs}  acting {acting}"
+        f"{regs}  acting {acting}" + (f"  memory {memory}" if memory else "")
     )
 
 
@@ -140,7 +157,7 @@ def _num(x: np.float32) -> float:
     return float(fmt(x))
 
 
-def tick_json(t: int, r: TickResult) -> str:
+def tick_json(t: int, r: TickResult, memory: dict[int, int] | None = None) -> str:
     return json.dumps(
         {
             "tick": t,
@@ -149,6 +166,7 @@ def tick_json(t: int, r: TickResult) -> str:
             "right": _num(r.right),
             **{name: [_num(r.regs[name][0]), _num(r.regs[name][1])] for name in WRITABLE},
             "acting": r.acting,
+            **({"memory": {str(i): v for i, v in sorted(memory.items())}} if memory else {}),
         }
     )
 
@@ -171,9 +189,13 @@ def run(args: argparse.Namespace) -> int:
     ticks = args.ticks if args.ticks is not None else len(inputs)
     interp = Interpreter(tree)
     state = interp.new_state()
-    ops = [f.node.op for f in flatten(tree)]
+    flat = flatten(tree)
+    ops = [f.node.op for f in flat]
     for t in range(ticks):
         result = interp.tick(state, inputs[min(t, len(inputs) - 1)], seed=args.seed, tick=t)
-        print(tick_json(t, result) if args.json else tick_line(t, result, ops))
+        if args.json:
+            print(tick_json(t, result, state.memory))
+        else:
+            print(tick_line(t, result, ops, memory_text(flat, state.memory)))
     sys.stdout.flush()
     return 0
