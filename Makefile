@@ -29,6 +29,7 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python -m pip install -q -e '.[test,dev,bench]'
+	$(BIN)/python benchmarks/calibration.py
 	$(BIN)/python benchmarks/baselines.py
 	$(BIN)/python benchmarks/simulator.py
 	$(BIN)/python benchmarks/reducer.py

@@ -20,7 +20,7 @@ import numpy as np
 from btlang import f32math as fm
 from btlang.ast import Node
 from btlang.config import DEFAULT_CONTROLLER, ControllerConfig
-from btlang.nodes import FAILURE, REGISTERS, RUNNING, SUCCESS
+from btlang.nodes import FAILURE, REGISTERS, RUNNING, SUCCESS, split_component
 from btlang.rng import NODE_CHANNEL_BASE, rand01
 
 f32 = np.float32
@@ -150,14 +150,28 @@ class Interpreter:
     def _read(self, name: str) -> Vec:
         if name in self._state.regs:
             return self._state.regs[name]
-        if name == "vzero":
-            return ZERO
+        value = REGISTERS[name].value
+        if value is not None:  # a constant register: vzero, vfwd
+            return f32(value[0]), f32(value[1])
         return getattr(self._sensors, name)
+
+    def _read_component(self, name: str) -> np.float32:
+        reg, i = split_component(name)
+        return self._read(reg)[i]
 
     def _write(self, name: str, index: int, v: Vec) -> None:
         assert REGISTERS[name].writable
         self._state.regs[name] = (fm.sat(v[0]), fm.sat(v[1]))
         if name == "vgoal":
+            self._acting = index
+
+    def _write_component(self, name: str, index: int, x: np.float32) -> None:
+        """Write one component (saturated); the other component is untouched."""
+        reg, i = split_component(name)
+        assert REGISTERS[reg].writable
+        old = self._state.regs[reg]
+        self._state.regs[reg] = (fm.sat(x), old[1]) if i == 0 else (old[0], fm.sat(x))
+        if reg == "vgoal":
             self._acting = index
 
     def _rand(self, key: int) -> np.float32:
@@ -240,6 +254,12 @@ class Interpreter:
             v2 = self._read(a[2])
             self._write(a[0], i, (f32(v1[0] + v2[0]), f32(v1[1] + v2[1])))
             return SUCCESS
+        if op == "maddc":
+            s1 = self._read_component(a[1])
+            s2 = self._read_component(a[2])
+            k = f32(a[3])
+            self._write_component(a[0], i, f32(s1 + f32(k * s2)))
+            return SUCCESS
         if op == "ifanglt":
             v = self._read(a[0])
             if v[0] == 0 and v[1] == 0:
@@ -278,6 +298,6 @@ class Interpreter:
 
 # The node kinds this backend implements (checked against the node table in tests).
 IMPLEMENTED = frozenset(
-    "seq sel seqm selm invert successd failured repeat movcv movv mulas rotav addv "
+    "seq sel seqm selm invert successd failured repeat movcv movv mulas rotav addv maddc "
     "ifanglt iflenlt ifprob prob bfront bleft bright avoiding success failure running".split()
 )

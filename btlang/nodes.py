@@ -11,6 +11,8 @@ Argument kinds (spec section 2):
 - ``C``  a child tree (``C+`` in a signature: one or more further children)
 - ``W``  a writable vector register
 - ``V``  any vector register
+- ``X``  a writable vector component (``vgoal.x``, ``vgoal.y``, ``vscr.x``, ``vscr.y``)
+- ``S``  any vector component (``REG.x`` or ``REG.y`` for every register)
 - ``K``  a real constant
 - ``A``  an angle in degrees
 - ``P``  a probability in [0, 1]
@@ -50,7 +52,8 @@ GENERATE_RANGES: dict[str, tuple[float, float]] = {
     "P": (0.0, 1.0),
     "N": (1, 9),
 }
-REGISTER_KINDS = ("W", "V")
+REGISTER_KINDS = ("W", "V")  # whole vector registers
+COMPONENT_KINDS = ("X", "S")  # one component of a register: "vgoal.x", "vblue.y"
 
 
 @dataclass(frozen=True)
@@ -84,7 +87,8 @@ class NodeKind:
 
     @property
     def writes(self) -> bool:
-        return "W" in self.signature
+        """Writes a register (all of it, ``W``, or one component, ``X``)."""
+        return "W" in self.signature or "X" in self.signature
 
 
 _ROWS: list[tuple[str, str, str, str, dict[str, bool]]] = [
@@ -104,6 +108,7 @@ _ROWS: list[tuple[str, str, str, str, dict[str, bool]]] = [
     ("mulas", "W V K", ACTION, "W := W + K*V; S", {}),
     ("rotav", "W V A", ACTION, "W := rot(A)*V; S", {}),
     ("addv", "W V V", ACTION, "W := V1 + V2; S", {}),
+    ("maddc", "X S S K", ACTION, "X := S1 + K*S2 (one component; the other is untouched); S", {}),
     ("ifanglt", "V A", QUERY, "S if V != 0 and angle(V) < A, else F", {}),
     ("iflenlt", "V K", QUERY, "S if |V| < K, else F", {}),
     ("ifprob", "V K", QUERY, "S with probability clamp(K*|V|, 0, 1), else F", {"stochastic": True}),
@@ -138,8 +143,15 @@ class Register:
     index: int
     writable: bool
     doc: str
+    value: tuple[float, float] | None = None  # the fixed value of a constant register
+
+    @property
+    def constant(self) -> bool:
+        return self.value is not None
 
 
+# Constant registers: read-only, never refreshed, the same on every backend.
+_CONSTANTS: dict[str, tuple[float, float]] = {"vzero": (0.0, 0.0), "vfwd": (1.0, 0.0)}
 _REGS = [
     ("vgoal", True, "the direction the robot should move in; read by the motor law after each tick"),
     ("vscr", True, "scratch vector"),
@@ -148,15 +160,43 @@ _REGS = [
     ("vattr", False, "sum of unit bearing vectors to neighbours in range-and-bearing range"),
     ("vprox", False, "sum of P_i*(cos q_i, sin q_i) over the IR sensors"),
     ("vzero", False, "(0, 0)"),
+    ("vfwd", False, "(1, 0): straight ahead"),
 ]
 REGISTERS: dict[str, Register] = {
-    n: Register(n, i, w, d) for i, (n, w, d) in enumerate(_REGS)
+    n: Register(n, i, w, d, _CONSTANTS.get(n)) for i, (n, w, d) in enumerate(_REGS)
 }
 REGISTERS_BY_INDEX: tuple[Register, ...] = tuple(REGISTERS.values())
 WRITABLE = tuple(r.name for r in REGISTERS.values() if r.writable)
 READABLE = tuple(REGISTERS)
-SENSOR_REGISTERS = tuple(r.name for r in REGISTERS.values() if not r.writable and r.name != "vzero")
+CONSTANT_REGISTERS = tuple(r.name for r in REGISTERS.values() if r.constant)
+SENSOR_REGISTERS = tuple(r.name for r in REGISTERS.values() if not r.writable and not r.constant)
 N_REGISTERS = len(REGISTERS)
+
+# Vector components (kinds X and S): ``REG.x`` / ``REG.y``, component index 0 / 1.
+COMPONENTS = ("x", "y")
+WRITABLE_COMPONENTS = tuple(f"{r}.{c}" for r in WRITABLE for c in COMPONENTS)
+READABLE_COMPONENTS = tuple(f"{r}.{c}" for r in READABLE for c in COMPONENTS)
+# Components of constant registers that are exactly zero (vzero.x, vzero.y, vfwd.y).
+ZERO_COMPONENTS = tuple(
+    f"{r}.{c}" for r, v in _CONSTANTS.items() for c, x in zip(COMPONENTS, v, strict=True) if x == 0.0
+)
+
+
+def split_component(name: str) -> tuple[str, int]:
+    """``"vgoal.y"`` -> ``("vgoal", 1)``; a ValueError for anything else."""
+    reg, dot, comp = name.partition(".")
+    if not dot or reg not in REGISTERS or comp not in COMPONENTS:
+        raise ValueError(f"not a vector component: {name!r}")
+    return reg, COMPONENTS.index(comp)
+
+
+def component(register: str, index: int) -> str:
+    """``("vgoal", 1)`` -> ``"vgoal.y"``."""
+    return f"{register}.{COMPONENTS[index]}"
+
+
+def components_of(register: str) -> tuple[str, str]:
+    return component(register, 0), component(register, 1)
 
 
 def kind(name: str) -> NodeKind:

@@ -12,7 +12,15 @@ from hypothesis import strategies as st
 
 from btlang.ast import Node, assign_keys
 from btlang.interpreter import Sensors
-from btlang.nodes import NODES, PARAM_RANGES, READABLE, WRITABLE, NodeKind
+from btlang.nodes import (
+    NODES,
+    PARAM_RANGES,
+    READABLE,
+    READABLE_COMPONENTS,
+    WRITABLE,
+    WRITABLE_COMPONENTS,
+    NodeKind,
+)
 
 LEAVES = tuple(k for k in NODES.values() if k.is_leaf)
 INNER = tuple(k for k in NODES.values() if not k.is_leaf)
@@ -46,6 +54,10 @@ def _params(kind: NodeKind) -> st.SearchStrategy:
             parts.append(st.sampled_from(WRITABLE))
         elif a == "V":
             parts.append(st.sampled_from(READABLE))
+        elif a == "X":
+            parts.append(st.sampled_from(WRITABLE_COMPONENTS))
+        elif a == "S":
+            parts.append(st.sampled_from(READABLE_COMPONENTS))
         else:
             parts.append(numbers(a))
     return st.tuples(*parts)

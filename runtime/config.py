@@ -32,6 +32,8 @@ class RobotModel:
     ir_range: float = 0.030  # beyond the body; P = 1 at contact, linearly 0 at the range
     camera_fov: float = 56.0  # split into three equal thirds
     camera_third_centres: tuple[float, float, float] = (18.67, 0.0, -18.67)  # degrees: left, centre, right
+    camera_range: float = 1.5  # metres, camera to frisbee centre: blue beyond it is not detected
+    camera_offset: float = 0.0  # metres ahead of the robot's centre where the camera sits
     rab_min: float = 0.075  # range-and-bearing: neighbours between these centre distances
     rab_max: float = 0.5
 
@@ -55,44 +57,78 @@ class ArenaConfig:
 
 @dataclass(frozen=True)
 class PhysicsProfile:
-    """How the world is simulated; ``fast`` for evolution, ``reality`` for the reality gap."""
+    """How the world is simulated; ``fast`` for evolution, ``reality`` for the reality gap.
+
+    docs/runtime.md gives every number's meaning, unit and where it came from."""
 
     name: str
-    substeps: int  # physics sub-steps per 100 ms control step
-    contact_iterations: int  # position-projection passes per sub-step
-    frisbee_friction: float  # 1/s: frisbee velocity decays as exp(-friction * t)
-    frisbee_share: float  # fraction of a robot-frisbee overlap the frisbee takes (the rest: the robot)
+    substeps: int  # physics sub-steps per 100 ms control step (only steps with a possible contact)
+    contact_iterations: int  # sequential-impulse / projection passes per sub-step
+    frisbee_friction: float  # frisbee-floor Coulomb friction coefficient: deceleration mu * g
+    frisbee_inertia: float  # frisbee moment of inertia / (m r^2): 0.5 a uniform disc, 1 a thin ring
+    contact_friction: float  # robot-frisbee Coulomb friction coefficient (tangential)
+    robot_friction: float  # robot-robot Coulomb friction coefficient (tangential)
+    mass_ratio: float  # robot mass / frisbee mass: how an overlap is shared when a push is blocked
     wheel_noise: float  # each wheel speed times (1 + wheel_noise * u), u uniform in [-1, 1]
     ir_noise: float  # added to non-zero IR readings (uniform), result clamped to [0, 1]
     compass_noise: float  # degrees, uniform, on the heading used for vup and R&B bearings
     rab_noise: float  # degrees, uniform, on each range-and-bearing bearing
-    latency: int  # control steps by which camera, compass and R&B lag (0 or 1)
+    latency: int  # control steps by which compass and range-and-bearing lag (0..3)
+    camera_latency: int  # control steps by which the camera lags (0..3)
+    randomise: bool = False  # domain randomisation: per-scenario friction, floor friction, noise, latency
+
+    @property
+    def random_ranges(self) -> tuple[tuple[float, float], ...]:
+        """Scale-factor ranges of contact_friction, frisbee_friction, wheel_noise under ``randomise``."""
+        return RANDOM_RANGES
+
+
+# Domain randomisation (``randomise``): each scenario scales these profile numbers by a keyed-random
+# factor drawn uniformly in the range, and has the profile's latencies or none, with equal chances.
+RANDOM_RANGES: tuple[tuple[float, float], ...] = (
+    (0.67, 1.5),  # contact_friction
+    (0.5, 2.0),  # frisbee_friction
+    (0.5, 1.5),  # wheel_noise
+)
 
 
 PROFILES: dict[str, PhysicsProfile] = {
+    # Evolution, the paper's way round (its section 3.5): sensor latencies and a large motion noise (it
+    # used ten times the measured real noise). Friction, inertia, mass ratio and wheel noise are fitted
+    # to the paper's figures for tree 806768 by benchmarks/calibration.py (docs/runtime.md).
     "fast": PhysicsProfile(
         name="fast",
-        substeps=2,
-        contact_iterations=2,
-        frisbee_friction=8.0,
-        frisbee_share=0.35,
-        wheel_noise=0.05,
-        ir_noise=0.02,
-        compass_noise=1.0,
-        rab_noise=2.0,
-        latency=0,
-    ),
-    "reality": PhysicsProfile(
-        name="reality",
-        substeps=5,
-        contact_iterations=3,
-        frisbee_friction=5.0,
-        frisbee_share=0.3,
-        wheel_noise=0.1,
+        substeps=4,
+        contact_iterations=8,
+        frisbee_friction=0.45,
+        frisbee_inertia=0.8,
+        contact_friction=0.57,
+        robot_friction=0.5,
+        mass_ratio=3.5,
+        wheel_noise=0.20,
         ir_noise=0.05,
         compass_noise=3.0,
         rab_noise=5.0,
         latency=1,
+        camera_latency=1,
+    ),
+    # The stand-in for the physical arena: a different world, not a harsher copy: finer physics, other
+    # friction, contact and mass values, real-sized (smaller) noise, the same latencies.
+    "reality": PhysicsProfile(
+        name="reality",
+        substeps=8,
+        contact_iterations=12,
+        frisbee_friction=0.35,
+        frisbee_inertia=0.7,
+        contact_friction=0.45,
+        robot_friction=0.3,
+        mass_ratio=2.5,
+        wheel_noise=0.05,
+        ir_noise=0.03,
+        compass_noise=2.0,
+        rab_noise=3.0,
+        latency=1,
+        camera_latency=1,
     ),
 }
 
@@ -176,6 +212,20 @@ MODEL_SECTIONS: dict[str, type] = {
 _NOT_OVERRIDABLE = {"physics": {"name"}}  # the profile's name comes from --profile
 _TUPLE_LENGTHS = {"ir_angles": len(RobotModel().ir_angles), "camera_third_centres": 3}  # fixed by the sensors
 _AT_LEAST_ONE = {"substeps", "contact_iterations", "memory_budget_nodes"}
+# physical ranges of float fields: name -> (low, high, low included); outside them the physics breaks
+_FLOAT_RANGES: dict[str, tuple[float, float, bool]] = {
+    "frisbee_friction": (0.0, 5.0, False),
+    "frisbee_inertia": (0.0, 1.0, False),
+    "contact_friction": (0.0, 5.0, True),
+    "robot_friction": (0.0, 5.0, True),
+    "mass_ratio": (0.0, 1e3, False),
+    "wheel_noise": (0.0, 1.0, True),
+    "ir_noise": (0.0, 1.0, True),
+    "compass_noise": (0.0, 180.0, True),
+    "rab_noise": (0.0, 180.0, True),
+    "camera_range": (0.0, 1e3, False),
+    "camera_offset": (0.0, 0.0375, True),
+}
 
 
 def model_fields(section: str) -> dict[str, str]:
@@ -190,18 +240,28 @@ def _number(value: object) -> bool:
 
 def _check_value(where: str, name: str, kind: str, value: object) -> object:
     """``value`` converted to the field's type (floats as float, tuples as lists), or BtlangError."""
+    if kind == "bool":
+        if not isinstance(value, bool):
+            raise BtlangError(f"{where}.{name}: expected true or false, got {json.dumps(value)}")
+        return value
     if kind == "int":
         if not isinstance(value, int) or isinstance(value, bool):
             raise BtlangError(f"{where}.{name}: expected a whole number, got {json.dumps(value)}")
         if name in _AT_LEAST_ONE and value < 1:
             raise BtlangError(f"{where}.{name}: must be at least 1, got {value}")
-        if name == "latency" and value not in (0, 1):
-            raise BtlangError(f"{where}.{name}: must be 0 or 1, got {value}")
+        if name in ("latency", "camera_latency") and not 0 <= value <= 3:
+            raise BtlangError(f"{where}.{name}: must be 0..3 control steps, got {value}")
         return value
     if kind == "float":
         if not _number(value):
             raise BtlangError(f"{where}.{name}: expected a number, got {json.dumps(value)}")
-        return float(value)  # type: ignore[arg-type]
+        value = float(value)  # type: ignore[arg-type]
+        if name in _FLOAT_RANGES:
+            lo, hi, closed = _FLOAT_RANGES[name]
+            if not ((lo <= value if closed else lo < value) and value <= hi):
+                raise BtlangError(f"{where}.{name}: must be in {'[' if closed else '('}{lo:g}, {hi:g}], "
+                                  f"got {value:g}")
+        return value
     if kind.startswith("tuple"):
         if not isinstance(value, list) or not value or not all(_number(v) for v in value):
             raise BtlangError(f"{where}.{name}: expected a non-empty list of numbers, "
@@ -259,6 +319,13 @@ def load_model(path: str | Path) -> dict:
     except ValueError as e:
         raise BtlangError(f"{path}: model file is not valid JSON: {e}") from None
     return validate_model(data, origin=str(path))
+
+
+def randomised(model: dict | None) -> dict:
+    """``model`` (a validated model dict, or None) with domain randomisation switched on."""
+    out = dict(model or {})
+    out["physics"] = {**out.get("physics", {}), "randomise": True}
+    return out
 
 
 def _as_fields(values: dict) -> dict:

@@ -119,7 +119,7 @@ class Simulator:
         scen = np.zeros(s, np.uint32)
         scen[: self.n_sims] = self._scen
         mod.scenario.from_numpy(scen)
-        mod.clear_world(self.n_sims)
+        mod.clear_world(self.n_sims, self.seed)
         mod.clear_controllers(self.n_sims, np.ones((s, r), np.int32))
         self._claim()
 

@@ -6,6 +6,7 @@ examples share one kernel launch per tick (runtime.harness).
 """
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -58,7 +59,7 @@ def test_every_node_kind_has_a_snippet_in_every_backend():
 
 
 def _params(kind):
-    vals = {"W": "vgoal", "V": "vblue", "K": 1.0, "A": 30.0, "P": 0.5, "N": 2}
+    vals = {"W": "vgoal", "V": "vblue", "X": "vgoal.y", "S": "vblue.x", "K": 1.0, "A": 30.0, "P": 0.5, "N": 2}
     return tuple(vals[a] for a in kind.params)
 
 
@@ -93,3 +94,35 @@ def test_prefixed_memory_tree_agrees_on_long_histories(hist):
         )
     )
     assert_agree([(tree, hist)] * 3, 5, "bytecode")
+
+
+COMPONENT_TREES = [
+    # examples/806768.bt and examples/806768_tuned.bt
+    "(sel avoiding (seq bfront (maddc vgoal.x vblue.y vup.x -20.7) (maddc vgoal.y vprox.x vup.y 6.55))"
+    " (seq (rotav vgoal vfwd 39) (mulas vgoal vblue 12.3)))",
+    "(sel avoiding (seq bfront (maddc vgoal.x vblue.y vup.x -48) (maddc vgoal.y vprox.x vup.y 2))"
+    " (seq (rotav vgoal vfwd 70.3) (mulas vgoal vblue 48)))",
+    # every writable component as target, components of every kind of register as sources,
+    # accumulation across ticks (saturates), and vfwd read whole and by component
+    "(seq (maddc vgoal.x vgoal.x vattr.y 900) (maddc vgoal.y vfwd.x vgoal.x -1)"
+    " (maddc vscr.x vscr.x vprox.y 2.5) (maddc vscr.y vzero.x vfwd.y 7) (mulas vgoal vscr 0.5))",
+    "(seq (movv vscr vfwd) (maddc vscr.y vscr.x vblue.x -3) (ifanglt vscr 60)"
+    " (maddc vgoal.y vscr.y vup.y 1e-3) (maddc vgoal.x vup.x vfwd.x 0.25))",
+    "(sel (iflenlt vfwd 1) (ifanglt vfwd 0) (seq (ifprob vfwd 0.5 :key 3) (addv vgoal vfwd vattr))"
+    " (rotav vgoal vfwd -90))",
+    "(seqm (maddc vgoal.x vprox.y vattr.x -1000) running (maddc vgoal.y vgoal.x vgoal.x 1000))",
+]
+
+
+@pytest.mark.parametrize("backend", ["bytecode", "specialised"])
+@settings(
+    max_examples=3, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large]
+)
+@given(
+    st.lists(sensor_histories(4, 10), min_size=len(COMPONENT_TREES), max_size=len(COMPONENT_TREES)),
+    st.integers(0, 2**32 - 1),
+)
+def test_component_nodes_and_vfwd_agree(backend, hists, seed):
+    from btlang.parser import parse
+
+    assert_agree([(parse(t), h) for t, h in zip(COMPONENT_TREES, hists, strict=True)], seed, backend)

@@ -73,8 +73,13 @@ def assert_arrivals_match(store: RunStore, source: RunStore, to_island: int, fro
 def test_two_btc_evolve_processes_exchange_migrants(tmp_path):
     ports = [free_port(), free_port()]
     gens = 8
-    common = ["evolve", "--islands", "1", "--pop", "16", "--robots", "2", "--seconds", "3",
-              "--generations", str(gens), "--no-real-swarm", "--seed", "3", "--pace", "0.5", "--quiet"]
+    settings = ["evolve", "--islands", "1", "--pop", "16", "--robots", "2", "--seconds", "3",
+                "--no-real-swarm", "--seed", "3", "--quiet"]
+    common = [*settings, "--generations", str(gens), "--pace", "0.5"]
+    # Warm the compile caches first (one generation, no network), so that neither process spends
+    # its peer's whole run compiling the simulator: a subscriber that connects late hears nothing.
+    warm = start([*settings, "--generations", "1", "--out", str(tmp_path / "warm")], cheap=False)
+    finish({"warm-up btc evolve": warm})
     procs = {f"btc evolve {k}": start(
         [*common, "--island-offset", str(k), "--bind", f"tcp://127.0.0.1:{ports[k]}",
          "--peer", f"127.0.0.1:{ports[1 - k]}", "--out", str(tmp_path / f"m{k}")], cheap=False)

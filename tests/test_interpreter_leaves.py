@@ -202,4 +202,4 @@ def test_any_tree_on_any_inputs_gives_valid_outputs(tree, history):
         assert r.acting == -1 or (0 <= r.acting < n_nodes and interp.flat[r.acting].node.op in WRITERS)
 
 
-WRITERS = {"movcv", "movv", "mulas", "rotav", "addv", "avoiding"}
+WRITERS = {"movcv", "movv", "mulas", "rotav", "addv", "maddc", "avoiding"}

@@ -66,7 +66,7 @@ def test_define_name_must_be_a_name():
 def test_register_name_where_a_register_is_expected_but_a_node_is_written():
     assert error_of("(movv vgoal seq)") == (
         "f.bt:1:13: error: argument 2 of 'movv' must be a register "
-        "(vgoal, vscr, vblue, vup, vattr, vprox, vzero), found node 'seq'"
+        "(vgoal, vscr, vblue, vup, vattr, vprox, vzero, vfwd), found node 'seq'"
     )
 
 
@@ -80,7 +80,9 @@ def test_parse_error_is_a_btlang_error_with_line_and_column():
 
 
 _ALPHABET = st.sampled_from(
-    list("()  \n;:.+-eE0123456789") + ["seq", "sel", "movcv", "vgoal", "vblue", "prob", ":key", "define", "a"]
+    list("()  \n;:.+-eE0123456789")
+    + ["seq", "sel", "movcv", "vgoal", "vblue", "prob", ":key", "define", "a"]
+    + ["maddc", "vgoal.x", "vblue.y", "vfwd", "vfwd.x", "vblu.x", "vscr.z", "x", "y"]
 )
 
 

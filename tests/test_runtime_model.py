@@ -33,7 +33,7 @@ def test_example_model_loads_and_comments_are_ignored():
     assert model["robot"] == {"ir_range": 0.045}
     assert model["arena"] == {"frisbee_diameter": 0.3}
     assert model["controller"] == {"avoid_threshold": 0.05}
-    assert model["physics"] == {"frisbee_friction": 12.0}
+    assert model["physics"] == {"frisbee_friction": 0.8}
     assert "_comment" not in json.dumps(model)
 
 
@@ -45,7 +45,14 @@ def test_example_model_loads_and_comments_are_ignored():
     ('{"arena": {"frisbee_diameter": true}}', "arena.frisbee_diameter: expected a number, got true"),
     ('{"physics": {"substeps": 2.5}}', "physics.substeps: expected a whole number, got 2.5"),
     ('{"physics": {"substeps": 0}}', "physics.substeps: must be at least 1"),
-    ('{"physics": {"latency": 2}}', "physics.latency: must be 0 or 1"),
+    ('{"physics": {"latency": 4}}', "physics.latency: must be 0..3 control steps, got 4"),
+    ('{"physics": {"camera_latency": -1}}', "physics.camera_latency: must be 0..3 control steps, got -1"),
+    ('{"physics": {"contact_friction": -0.1}}', "physics.contact_friction: must be in [0, 5], got -0.1"),
+    ('{"physics": {"frisbee_inertia": 0}}', "physics.frisbee_inertia: must be in (0, 1], got 0"),
+    ('{"physics": {"frisbee_friction": 7}}', "physics.frisbee_friction: must be in (0, 5], got 7"),
+    ('{"physics": {"randomise": 1}}', "physics.randomise: expected true or false, got 1"),
+    ('{"robot": {"camera_offset": 0.05}}', "robot.camera_offset: must be in [0, 0.0375], got 0.05"),
+    ('{"robot": {"camera_range": -1}}', "robot.camera_range: must be in (0, 1000], got -1"),
     ('{"robot": {"ir_angles": [1, 2]}}', "robot.ir_angles: expected 8 numbers, got 2"),
     ('{"robot": {"camera_third_centres": 5}}', "expected a non-empty list of numbers"),
     ('{"robot": 0.1}', "section 'robot' must be a JSON object"),
@@ -93,7 +100,7 @@ def test_with_model_replaces_fields_and_changes_the_compile_key():
     assert cfg.robot == replace(base.robot, ir_range=0.045)
     assert cfg.arena.frisbee_diameter == 0.3 and cfg.arena.half_x == base.arena.half_x
     assert cfg.controller.avoid_threshold == 0.05 and cfg.controller.v_max == base.controller.v_max
-    assert cfg.physics == replace(PROFILES["fast"], frisbee_friction=12.0)
+    assert cfg.physics == replace(PROFILES["fast"], frisbee_friction=0.8)
     assert cfg.compile_key() != base.compile_key()
     # physics overrides apply on top of the chosen profile
     real = SimConfig(profile="reality").with_model({"physics": {"frisbee_friction": 1.0}})
@@ -187,7 +194,7 @@ def test_evaluator_and_real_swarm_simulate_the_model(monkeypatch):
     assert evo == SimConfig(robots=2, seconds=3, profile="fast").with_model(model)
     swarm = SimConfig(robots=2, seconds=config.swap_every, profile="reality", start="left")
     assert real == swarm.with_model(model)
-    assert real.physics == replace(PROFILES["reality"], frisbee_friction=12.0)
+    assert real.physics == replace(PROFILES["reality"], frisbee_friction=0.8)
     built.clear()
     assert SimulatorEvaluator(EAConfig(robots=2, seconds=3), max_sims=4).budget == EAConfig().budget
     assert built == [SimConfig(robots=2, seconds=3, profile="fast")]

@@ -200,6 +200,8 @@ def run(args: argparse.Namespace) -> int:
         changed = [name for name in ("islands", "island_offset", "pop", "elite", "seconds", "robots", "seed",
                                      "profile", "backend", "arch", "swap_every", "real_swarm", "model")
                    if getattr(args, name) is not None]
+        if getattr(args, "randomise", False):
+            changed.append("randomise")
         if changed:
             flag = "--" + changed[0].replace("_", "-")
             raise UsageError(f"--resume keeps the run's settings; cannot change {flag}")

@@ -18,7 +18,7 @@ import numpy as np
 
 from btlang.cli.cmd_check import load_program
 from btlang.errors import BtlangError, UsageError
-from runtime.config import PROFILES, SimConfig, load_model
+from runtime.config import PROFILES, SimConfig, load_model, randomised
 
 
 def _positive_int(text: str) -> int:
@@ -75,6 +75,9 @@ def add_simulation_arguments(parser: argparse.ArgumentParser) -> None:
         "--arch", choices=("cpu", "cuda"), default="cpu", help="Taichi architecture (default cpu)"
     )
     parser.add_argument("--model", metavar="FILE", help=f"a JSON model file overriding {MODEL_WHAT}")
+    parser.add_argument("--randomise", action="store_true",
+                        help="domain randomisation: each scenario draws its friction, floor friction, "
+                             "wheel noise and latency within documented ranges (docs/runtime.md)")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -90,6 +93,8 @@ def run(args: argparse.Namespace) -> int:
     if args.robots > 16:
         raise UsageError("--robots must be 1..16")
     model = load_model(args.model) if args.model else None
+    if args.randomise:
+        model = randomised(model)
     from runtime import api
 
     res = api.simulate(
@@ -118,6 +123,8 @@ def run(args: argparse.Namespace) -> int:
         "profile": args.profile,
         "backend": args.backend,
         "model": args.model,
+        "randomise": bool(args.randomise),
+        "start": args.start,
     }
     if args.log:
         log = api.log_trajectory(
@@ -143,7 +150,8 @@ def run(args: argparse.Namespace) -> int:
         print(
             f"{args.file}: fitness {out['fitness_mean']:.4f} +- {out['fitness_std']:.4f} "
             f"over {args.sims} sims ({args.robots} robots, {args.seconds:g} s, "
-            f"{args.profile}, {args.backend}{', model ' + args.model if args.model else ''})"
+            f"{args.profile}, {args.backend}{', model ' + args.model if args.model else ''}"
+            f"{', randomised' if args.randomise else ''})"
         )
         if args.log:
             print(f"trajectory log of sim 0: {args.log}")

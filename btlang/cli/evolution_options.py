@@ -36,6 +36,9 @@ def add_population_options(p: argparse.ArgumentParser, per: str = "") -> None:
     p.add_argument("--model", metavar="FILE",
                    help="a JSON model file overriding robot, arena, controller and physics numbers of "
                         "every simulation (docs/runtime.md; kept for --resume)")
+    p.add_argument("--randomise", action="store_true",
+                   help="domain randomisation: every scenario draws its friction, floor friction, wheel "
+                        "noise and latency within documented ranges (kept for --resume)")
 
 
 def population_overrides(args: argparse.Namespace) -> dict:
@@ -50,6 +53,10 @@ def population_overrides(args: argparse.Namespace) -> dict:
         from runtime.config import load_model
 
         model = load_model(args.model)
+    if getattr(args, "randomise", False):
+        from runtime.config import randomised
+
+        model = randomised(model)
     if pop is not None:
         migrants = min(DEFAULTS.migrants, max(1, pop - (elite or 1)))
     return dict(

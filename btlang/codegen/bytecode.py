@@ -12,6 +12,22 @@ composites and decorators). The walker is stack-free: a node index and a
 direction (down into a node, or up from a finished child with its status),
 using parent and next-sibling pointers. A memory composite stores the child to
 resume at (its node index, 0 = first child) in ``mem[s, r, slot]``.
+
+Operands, per node (``arg`` is int32 x 4, ``num`` float32 x 3):
+
+- ``arg[0]`` the written register (``W``, or the register of an ``X`` component),
+  ``arg[1]``, ``arg[2]`` the read registers (``V``, or the registers of ``S``
+  components), in signature order, as register indices (``btlang.nodes.REGISTERS``);
+- ``arg[3]`` N (``repeat``), the randomness key (``prob``, ``ifprob``), or, for a node
+  with component operands (``maddc``), the component bits: bit 0 the component of
+  ``arg[0]``, bit 1 of ``arg[1]``, bit 2 of ``arg[2]`` (0 = x, 1 = y). So
+  ``(maddc vgoal.y vblue.x vup.y 2)`` is arg = (0, 2, 3, 0b101), num = (2, 0, 0);
+- ``num[0]`` the K, A (``ifanglt``) or P constant; ``num[1]``, ``num[2]`` cos and sin of the
+  constant angle of ``movcv``/``rotav``.
+
+A component write (``maddc``) writes the whole register with the other component
+re-read: every stored value is already saturated and saturation is the identity on
+it, so that component is unchanged bit for bit.
 """
 
 from __future__ import annotations
@@ -24,19 +40,27 @@ from btlang import f32math as fm
 from btlang.ast import Node
 from btlang.errors import BtlangError
 from btlang.interpreter import flatten
-from btlang.nodes import NODES, REGISTERS
+from btlang.nodes import COMPONENT_KINDS, NODES, REGISTERS, split_component
 
 # ---- per-kind Taichi snippets ---------------------------------------------------------------
 # Names in scope: s, r (sim, robot), tid, seed, tick, node, st (status), a = arg[tid, node] (W, V1, V2,
-# N/key), k = num[tid, node] (constant, cos, sin), and the operand registers already read: w = reg a[0],
-# v = reg a[1], u = reg a[2]. A writing snippet sets `out` and `wr = 1` (register `widx`, default a[0]);
-# the one shared write_reg after the dispatch keeps the kernel small.
+# N/key/component bits), k = num[tid, node] (constant, cos, sin), and the operand registers already read:
+# w = reg a[0], v = reg a[1], u = reg a[2] (whole registers; maddc picks components by the bits of
+# a[3]). A writing snippet sets `out` and `wr = 1` (register `widx`, default a[0]); the one shared
+# write_reg after the dispatch keeps the kernel small.
 LEAF: dict[str, str] = {
     "movcv": "out = vec2(k[0] * k[1], k[0] * k[2])\nwr = 1\nst = SUCCESS",
     "movv": "out = v\nwr = 1\nst = SUCCESS",
     "mulas": "out = vec2(w[0] + k[0] * v[0], w[1] + k[0] * v[1])\nwr = 1\nst = SUCCESS",
     "rotav": "out = vec2(k[1] * v[0] - k[2] * v[1], k[2] * v[0] + k[1] * v[1])\nwr = 1\nst = SUCCESS",
     "addv": "out = vec2(v[0] + u[0], v[1] + u[1])\nwr = 1\nst = SUCCESS",
+    "maddc": (
+        "mc = a[3]\ns1 = v[0]\nif (mc & 2) != 0:\n    s1 = v[1]\n"
+        "s2 = u[0]\nif (mc & 4) != 0:\n    s2 = u[1]\n"
+        "mx = s1 + k[0] * s2\n"
+        "if (mc & 1) != 0:\n    out = vec2(w[0], mx)\nelse:\n    out = vec2(mx, w[1])\n"
+        "wr = 1\nst = SUCCESS"
+    ),
     "ifanglt": (
         "st = FAILURE\n"
         "if not (v[0] == 0.0 and v[1] == 0.0):\n    if angle_deg(v[0], v[1]) < k[0]:\n        st = SUCCESS"
@@ -201,12 +225,14 @@ def _encode(tree: Node, max_nodes: int, max_mem: int):
         if kind.memory:
             slot[i] = n_mem
             n_mem += 1
-        regs = [REGISTERS[p].index for p in node.params if isinstance(p, str)]
+        regs, comps = _register_operands(node)
         nums = [p for p in node.params if not isinstance(p, str)]
         if kind.writes:
             arg[i, 0] = regs.pop(0)
         for j, reg in enumerate(regs):
             arg[i, 1 + j] = reg
+        if comps is not None:
+            arg[i, 3] = comps
         if node.op == "repeat":
             arg[i, 3] = int(nums[0])
         elif kind.stochastic:
@@ -220,6 +246,23 @@ def _encode(tree: Node, max_nodes: int, max_mem: int):
     if n_mem > max_mem:
         raise BtlangError(f"tree has {n_mem} memory nodes; the simulator holds at most {max_mem}")
     return code, arg, num, slot
+
+
+def _register_operands(node: Node) -> tuple[list[int], int | None]:
+    """The register index of each register or component operand, in signature order, and
+    the component bits (bit j: operand j is a y component), or None without components."""
+    regs: list[int] = []
+    bits = 0
+    has_components = False
+    for code, p in zip(node.kind.params, node.params, strict=True):
+        if code in COMPONENT_KINDS:
+            reg, comp = split_component(p)
+            bits |= comp << len(regs)
+            regs.append(REGISTERS[reg].index)
+            has_components = True
+        elif code in ("W", "V"):
+            regs.append(REGISTERS[p].index)
+    return regs, (bits if has_components else None)
 
 
 _CACHE: dict[tuple[Node, int, int], tuple] = {}

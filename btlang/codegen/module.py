@@ -28,6 +28,7 @@ CONST_BEGIN = "# ==== BEGIN CONSTANTS"
 CONST_END = "# ==== END CONSTANTS ===="
 CTRL_BEGIN = "# ==== BEGIN CONTROLLER"
 CTRL_END = "# ==== END CONTROLLER ===="
+GRAVITY = 9.81  # m/s^2
 
 
 def cache_dir() -> Path:
@@ -70,7 +71,6 @@ def constants(config, max_sims: int, max_trees: int, count_ticks: bool = False) 
     cos_sin = [fm.cos_sin_deg(a) for a in rob.ir_angles]
     third = math.radians(rob.camera_fov) / 3
     bx, by = _blue_table(rob.camera_third_centres)
-    dts = config.dt / phys.substeps
     return {
         "MAX_SIMS": max_sims,
         "N_ROBOTS": config.robots,
@@ -97,13 +97,22 @@ def constants(config, max_sims: int, max_trees: int, count_ticks: bool = False) 
         "HALF_X": arena.half_x,
         "HALF_Y": arena.half_y,
         "DISC_RADIUS": arena.frisbee_radius,
-        "DISC_DECAY": math.exp(-phys.frisbee_friction * dts),
-        "DISC_SHARE": phys.frisbee_share,
+        "FLOOR_DECEL": phys.frisbee_friction * GRAVITY,
+        "SPIN_K": phys.frisbee_inertia,
+        "MU_DISC": phys.contact_friction,
+        "MU_ROBOT": phys.robot_friction,
+        "DISC_SHARE": phys.mass_ratio / (1.0 + phys.mass_ratio),
+        "CAMERA_RANGE": rob.camera_range,
+        "CAMERA_OFFSET": rob.camera_offset,
         "WHEEL_NOISE": phys.wheel_noise,
         "IR_NOISE": phys.ir_noise,
         "COMPASS_NOISE": math.radians(phys.compass_noise),
         "RAB_NOISE": math.radians(phys.rab_noise),
         "LATENCY": phys.latency,
+        "CAMERA_LATENCY": phys.camera_latency,
+        "LAG_SLOTS": max(phys.latency, phys.camera_latency) + 1,
+        "RANDOMISE": int(phys.randomise),
+        "RANDOM_RANGES": phys.random_ranges,
         "N_SPOTS": len(relocation_spots()),
         "SPOTS": relocation_spots(),
         "PLACE_GAP": arena.start_margin,

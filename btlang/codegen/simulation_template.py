@@ -39,7 +39,7 @@ MAX_TREES = 4
 MAX_NODES = 64
 MAX_MEM = 16
 COUNT_TICKS = 0
-SUBSTEPS = 2
+SUBSTEPS = 4
 CONTACT_ITERS = 2
 DT = 0.1
 RADIUS = 0.0375
@@ -58,13 +58,22 @@ RAB_MAX = 0.5
 HALF_X = 1.0
 HALF_Y = 0.75
 DISC_RADIUS = 0.11
-DISC_DECAY = 0.67
-DISC_SHARE = 0.35
+FLOOR_DECEL = 2.943  # m/s^2: frisbee-floor friction coefficient times g
+SPIN_K = 0.7  # frisbee moment of inertia / (m r^2)
+MU_DISC = 0.3  # robot-frisbee friction coefficient
+MU_ROBOT = 0.3  # robot-robot friction coefficient
+DISC_SHARE = 0.75  # share of a blocked robot-frisbee overlap the frisbee takes: m_robot / (m_robot + m_frisbee)
+CAMERA_RANGE = 1.5
+CAMERA_OFFSET = 0.03
 WHEEL_NOISE = 0.05
 IR_NOISE = 0.02
 COMPASS_NOISE = 0.0175
 RAB_NOISE = 0.035
-LATENCY = 0
+LATENCY = 1  # control steps by which compass and range-and-bearing lag
+CAMERA_LATENCY = 1  # control steps by which the camera lags
+LAG_SLOTS = 2  # max(LATENCY, CAMERA_LATENCY) + 1: the sensor history ring
+RANDOMISE = 0  # 1: draw friction, floor friction, wheel noise and latency per scenario (domain)
+RANDOM_RANGES = ((0.67, 1.5), (0.5, 2.0), (0.5, 1.5))  # scale factors of MU_DISC, FLOOR_DECEL, WHEEL_NOISE
 N_SPOTS = 2
 SPOTS = ((0.0, 0.0), (0.1, 0.0))  # relocation candidates, nearest the centre first (host fills `spots`)
 PLACE_GAP = 0.01
@@ -78,13 +87,16 @@ CH_WHEEL = 1  # left from the hash, right from pcg(hash)
 CH_COMPASS = 3
 CH_IR = 8  # +k for sensor k
 CH_RAB = 32  # neighbour j: pcg(hash + j)
+CH_DOMAIN = 40  # +k for domain parameter k (robot and tick slots 0)
 N_IR = 8
 N_WREG = 2  # vgoal, vscr
 N_SENS = 4  # vblue, vup, vattr, vprox
-VZERO = 6  # register index of vzero
+VZERO = 6  # register index of vzero = (0, 0); indices >= VZERO are constant registers
+VFWD = 7  # register index of vfwd = (1, 0)
 
 vec2 = ti.types.vector(2, ti.f32)
 vec3 = ti.types.vector(3, ti.f32)
+ivec3 = ti.types.vector(3, ti.i32)
 ivec4 = ti.types.vector(4, ti.i32)
 
 # ---- world state, batch axis first -------------------------------------------------------
@@ -92,13 +104,18 @@ pose = ti.Vector.field(3, ti.f32, shape=(MAX_SIMS, N_ROBOTS))  # x, y, theta
 wheels = ti.Vector.field(2, ti.f32, shape=(MAX_SIMS, N_ROBOTS))  # left, right (m/s) after noise
 disc = ti.Vector.field(2, ti.f32, shape=MAX_SIMS)  # frisbee centre
 disc_vel = ti.Vector.field(2, ti.f32, shape=MAX_SIMS)
+disc_spin = ti.field(ti.f32, shape=MAX_SIMS)  # rad/s, anticlockwise
 sum_dx = ti.field(ti.f32, shape=MAX_SIMS)
 relocated = ti.field(ti.i32, shape=MAX_SIMS)  # frisbee relocations during the last control step
 scenario = ti.field(ti.u32, shape=MAX_SIMS)
-fresh = ti.field(ti.i32, shape=MAX_SIMS)  # 1 until the first control step after a reset
+age = ti.field(ti.i32, shape=MAX_SIMS)  # control steps since the reset
+domain = ti.Vector.field(4, ti.f32, shape=MAX_SIMS)  # this scenario's MU_DISC, FLOOR_DECEL, WHEEL_NOISE, latency on (1) / off (0)
 heading = ti.Vector.field(2, ti.f32, shape=(MAX_SIMS, N_ROBOTS))  # (cos, sin) of theta at the step start
 motion = ti.Vector.field(4, ti.f32, shape=(MAX_SIMS, N_ROBOTS))  # v, omega, cos/sin of omega*dt_sub
 midway = ti.Vector.field(2, ti.f32, shape=(MAX_SIMS, N_ROBOTS))  # heading at the current sub-step's middle
+coarse = ti.Vector.field(3, ti.f32, shape=(MAX_SIMS, N_ROBOTS))  # the whole step's exact arc: dx, dy, dtheta
+near = ti.field(ti.i32, shape=(MAX_SIMS, N_ROBOTS))  # 1: may touch something this step (sub-stepped)
+impulse = ti.Vector.field(2, ti.f32, shape=(MAX_SIMS, N_ROBOTS))  # robot-frisbee normal, tangential (per mass)
 
 # ---- blackboard and controller state --------------------------------------------------------
 tree_of = ti.field(ti.i32, shape=(MAX_SIMS, N_ROBOTS))
@@ -106,8 +123,8 @@ wreg = ti.Vector.field(2, ti.f32, shape=(MAX_SIMS, N_ROBOTS, N_WREG))
 sens = ti.Vector.field(2, ti.f32, shape=(MAX_SIMS, N_ROBOTS, N_SENS))
 prox = ti.field(ti.f32, shape=(MAX_SIMS, N_ROBOTS, N_IR))
 blue = ti.field(ti.i32, shape=(MAX_SIMS, N_ROBOTS))  # bits: 1 left, 2 centre, 4 right
-lag_blue = ti.field(ti.i32, shape=(MAX_SIMS, N_ROBOTS))
-lag_sens = ti.Vector.field(2, ti.f32, shape=(MAX_SIMS, N_ROBOTS, 2))  # vup, vattr one step late
+lag_blue = ti.field(ti.i32, shape=(MAX_SIMS, N_ROBOTS, LAG_SLOTS))  # camera bits of the last steps (ring)
+lag_sens = ti.Vector.field(4, ti.f32, shape=(MAX_SIMS, N_ROBOTS, LAG_SLOTS))  # vup, vattr of the last steps
 mem = ti.field(ti.i32, shape=(MAX_SIMS, N_ROBOTS, MAX_MEM))
 status = ti.field(ti.i32, shape=(MAX_SIMS, N_ROBOTS))
 acting = ti.field(ti.i32, shape=(MAX_SIMS, N_ROBOTS))
@@ -131,6 +148,8 @@ def read_reg(s, r, idx):
         v = wreg[s, r, idx]
     elif idx < VZERO:
         v = sens[s, r, idx - N_WREG]
+    elif idx == VFWD:
+        v = vec2(1.0, 0.0)
     return v
 
 
@@ -269,11 +288,16 @@ def sense_ir(s, i, seed, tick):
 
 @ti.func
 def sense_camera(s, i):
-    """Bits of the camera thirds (1 left, 2 centre, 4 right) that see the frisbee disc."""
-    p = pose[s, i]
+    """Bits of the camera thirds (1 left, 2 centre, 4 right) that see the frisbee.
+
+    A third sees blue when the part of the frisbee's angular interval inside it is not wholly
+    covered by one robot nearer than the frisbee (partial covers by several robots are not summed),
+    and the frisbee's centre is within CAMERA_RANGE of the camera (CAMERA_OFFSET ahead of the centre)."""
     hd = heading[s, i]
     c = hd[0]
     sn = hd[1]
+    body = pose[s, i]
+    p = vec2(body[0] + CAMERA_OFFSET * c, body[1] + CAMERA_OFFSET * sn)  # the camera looks out of the front
     f = disc[s]
     dx = f[0] - p[0]
     dy = f[1] - p[1]
@@ -281,18 +305,44 @@ def sense_camera(s, i):
     fy = -sn * dx + c * dy
     d2 = fx * fx + fy * fy
     bits = 7
-    if d2 > DISC_RADIUS * DISC_RADIUS:
+    if d2 > CAMERA_RANGE * CAMERA_RANGE:
+        bits = 0
+    elif d2 > DISC_RADIUS * DISC_RADIUS:
         bearing = atan2(fy, fx)
         half = atan2(ti.f32(DISC_RADIUS), ti.sqrt(d2 - DISC_RADIUS * DISC_RADIUS))
         lo = bearing - half
         hi = bearing + half
-        bits = 0
-        if lo < THIRD_EDGES[0] and hi > THIRD_EDGES[1]:
-            bits |= 1
-        if lo < THIRD_EDGES[1] and hi > THIRD_EDGES[2]:
-            bits |= 2
-        if lo < THIRD_EDGES[2] and hi > THIRD_EDGES[3]:
-            bits |= 4
+        a = vec3(0.0, 0.0, 0.0)  # visible part [a_k, b_k] of the frisbee in third k
+        b = vec3(0.0, 0.0, 0.0)
+        seen = ivec3(0, 0, 0)
+        for k in ti.static(range(3)):
+            a[k] = ti.max(lo, ti.f32(THIRD_EDGES[k + 1]))
+            b[k] = ti.min(hi, ti.f32(THIRD_EDGES[k]))
+            if a[k] < b[k]:
+                seen[k] = 1
+        if seen[0] + seen[1] + seen[2] > 0:
+            for j in range(N_ROBOTS):
+                q = pose[s, j]
+                qx = q[0] - p[0]
+                qy = q[1] - p[1]
+                gx = c * qx + sn * qy
+                gy = -sn * qx + c * qy
+                g2 = gx * gx + gy * gy
+                if j != i and gx > 0.0 and g2 < d2 and g2 > RADIUS * RADIUS:
+                    # cheap reject: robot j's disc and the frisbee's must overlap in angle, i.e.
+                    # cos(angle between them) > cos(gh + half), from sines R/|g| and r_f/|f| (no atan2)
+                    gl = ti.sqrt(g2)
+                    fl = ti.sqrt(d2)
+                    sg = RADIUS / gl
+                    sf = DISC_RADIUS / fl
+                    cos_sum = ti.sqrt(1.0 - sg * sg) * ti.sqrt(1.0 - sf * sf) - sg * sf
+                    if (gx * fx + gy * fy) / (gl * fl) > cos_sum - 1e-6:
+                        gb = atan2(gy, gx)
+                        gh = atan2(ti.f32(RADIUS), ti.sqrt(g2 - RADIUS * RADIUS))
+                        for k in ti.static(range(3)):
+                            if gb - gh <= a[k] and gb + gh >= b[k]:
+                                seen[k] = 0
+        bits = seen[0] | (seen[1] << 1) | (seen[2] << 2)
     return bits
 
 
@@ -333,7 +383,7 @@ def sense_compass_rab(s, i, seed, tick):
 
 @ti.func
 def sense(s, i, seed, tick):
-    """Refresh robot i's sensor registers (with the profile's latency)."""
+    """Refresh robot i's sensor registers (camera, compass and range-and-bearing with the profile's latency)."""
     p = pose[s, i]
     th = p[2]
     heading[s, i] = vec2(ti.cos(th), ti.sin(th))
@@ -342,20 +392,16 @@ def sense(s, i, seed, tick):
     up_attr = sense_compass_rab(s, i, seed, tick)
     vup = vec2(up_attr[0], up_attr[1])
     vattr = vec2(up_attr[2], up_attr[3])
-    if LATENCY > 0 and fresh[s] == 0:
-        late_bits = lag_blue[s, i]
-        late_vup = lag_sens[s, i, 0]
-        late_vattr = lag_sens[s, i, 1]
-        lag_blue[s, i] = bits
-        lag_sens[s, i, 0] = vup
-        lag_sens[s, i, 1] = vattr
-        bits = late_bits
-        vup = late_vup
-        vattr = late_vattr
-    else:
-        lag_blue[s, i] = bits
-        lag_sens[s, i, 0] = vup
-        lag_sens[s, i, 1] = vattr
+    # the sensor history ring: store this step's values, read those of `latency` steps ago (or the
+    # oldest since the reset)
+    n = age[s]
+    lag_blue[s, i, n % LAG_SLOTS] = bits
+    lag_sens[s, i, n % LAG_SLOTS] = ti.Vector([vup[0], vup[1], vattr[0], vattr[1]], ti.f32)
+    if domain[s][3] > 0.5:
+        bits = lag_blue[s, i, (n - ti.min(CAMERA_LATENCY, n)) % LAG_SLOTS]
+        late = lag_sens[s, i, (n - ti.min(LATENCY, n)) % LAG_SLOTS]
+        vup = vec2(late[0], late[1])
+        vattr = vec2(late[2], late[3])
     blue[s, i] = bits
     sens[s, i, 0] = blue_vector(bits)
     sens[s, i, 1] = vup
@@ -374,83 +420,263 @@ def control(s, i, seed, tick):
 
 
 @ti.func
+def chord(half):
+    """sin(half) / half: the exact arc's chord factor (1 for a straight line)."""
+    r = ti.f32(1.0)
+    if ti.abs(half) > 1e-4:
+        r = ti.sin(half) / half
+    else:
+        r = 1.0 - half * half / 6.0
+    return r
+
+
+@ti.func
 def drive(s, i, seed, tick, w):
-    """Noisy wheel speeds for this control step, and the sub-step rotation they imply."""
+    """Noisy wheel speeds for this control step, and the exact arc they drive (whole step and per sub-step)."""
     h = hash_key(seed, scenario[s], ti.cast(i, ti.u32), ti.cast(tick, ti.u32), ti.u32(CH_WHEEL))
     ul = ti.cast(h >> ti.u32(8), ti.f32) * ti.f32(1.0 / 16777216.0)
     ur = ti.cast(pcg(h) >> ti.u32(8), ti.f32) * ti.f32(1.0 / 16777216.0)
-    left = w[0] * (1.0 + WHEEL_NOISE * (2.0 * ul - 1.0))
-    right = w[1] * (1.0 + WHEEL_NOISE * (2.0 * ur - 1.0))
+    dom = domain[s]
+    left = w[0] * (1.0 + dom[2] * (2.0 * ul - 1.0))
+    right = w[1] * (1.0 + dom[2] * (2.0 * ur - 1.0))
     wheels[s, i] = vec2(left, right)
+    v = 0.5 * (left + right)
     omega = (right - left) / WHEELBASE
+    hd = heading[s, i]
     half = 0.5 * omega * DT / SUBSTEPS
     ch = ti.cos(half)
     sh = ti.sin(half)
-    motion[s, i] = ti.Vector([0.5 * (left + right), omega, ch * ch - sh * sh, 2.0 * ch * sh], ti.f32)
-    hd = heading[s, i]
+    motion[s, i] = ti.Vector([v * chord(half), omega, ch * ch - sh * sh, 2.0 * ch * sh], ti.f32)
     midway[s, i] = vec2(ch * hd[0] - sh * hd[1], sh * hd[0] + ch * hd[1])
+    whole = 0.5 * omega * DT
+    cw = ti.cos(whole)
+    sw = ti.sin(whole)
+    step = v * DT * chord(whole)
+    coarse[s, i] = vec3(step * (cw * hd[0] - sw * hd[1]), step * (sw * hd[0] + cw * hd[1]), omega * DT)
 
 
 # ---- physics --------------------------------------------------------------------------------
 @ti.func
-def integrate_robots(s, dts):
-    """Midpoint rule; the midway heading turns by omega*dts per sub-step (no trig here)."""
+def wrap(th):
+    if th > PI:
+        th -= 2 * PI
+    elif th <= -PI:
+        th += 2 * PI
+    return th
+
+
+@ti.func
+def mark_near(s):
+    """Which robots may touch a wall, a robot or the frisbee during this step (they are sub-stepped);
+    the others drive their whole arc in one exact step. Returns 1 if any robot is near."""
+    reach = 1.5 * V_MAX * DT * (1.0 + 2.0 * WHEEL_NOISE) + 0.002  # a robot's largest move in one step (own and pushed), plus a margin
+    any_near = 0
+    f = disc[s]
+    fv = disc_vel[s]
+    disc_reach = reach + norm(fv[0], fv[1]) * DT
+    for i in range(N_ROBOTS):
+        near[s, i] = 0
     for i in range(N_ROBOTS):
         p = pose[s, i]
-        m = motion[s, i]
-        h = midway[s, i]
-        p[0] += m[0] * h[0] * dts
-        p[1] += m[0] * h[1] * dts
-        p[2] += m[1] * dts
-        midway[s, i] = vec2(m[2] * h[0] - m[3] * h[1], m[3] * h[0] + m[2] * h[1])
-        if p[2] > PI:
-            p[2] -= 2 * PI
-        elif p[2] <= -PI:
-            p[2] += 2 * PI
+        flag = near[s, i]
+        if (p[0] > HALF_X - RADIUS - reach or p[0] < -HALF_X + RADIUS + reach
+                or p[1] > HALF_Y - RADIUS - reach or p[1] < -HALF_Y + RADIUS + reach):
+            flag = 1
+        dx = f[0] - p[0]
+        dy = f[1] - p[1]
+        gap = RADIUS + DISC_RADIUS + disc_reach
+        if dx * dx + dy * dy < gap * gap:
+            flag = 1
+        for j in range(i + 1, N_ROBOTS):
+            q = pose[s, j]
+            ex = q[0] - p[0]
+            ey = q[1] - p[1]
+            if ex * ex + ey * ey < (2 * RADIUS + 2 * reach) ** 2:
+                flag = 1
+                near[s, j] = 1
+        near[s, i] = flag
+        any_near |= flag
+    return any_near
+
+
+@ti.func
+def integrate_robots(s, dts, sub):
+    """Near robots: one exact sub-step arc; the others: their whole step's arc at the first sub-step."""
+    for i in range(N_ROBOTS):
+        p = pose[s, i]
+        if near[s, i] == 1:
+            m = motion[s, i]
+            h = midway[s, i]
+            p[0] += m[0] * h[0] * dts
+            p[1] += m[0] * h[1] * dts
+            p[2] = wrap(p[2] + m[1] * dts)
+            midway[s, i] = vec2(m[2] * h[0] - m[3] * h[1], m[3] * h[0] + m[2] * h[1])
+        elif sub == 0:
+            c = coarse[s, i]
+            p[0] += c[0]
+            p[1] += c[1]
+            p[2] = wrap(p[2] + c[2])
         pose[s, i] = p
 
 
 @ti.func
-def separate_robots(s):
+def push_disc(s, dts):
+    """The frisbee's velocity for this sub-step, and its displacement (returned), by sequential impulses (CONTACT_ITERS passes) over its
+    floor friction and its robot contacts together.
+
+    Robots are stepper-driven, so their motion is prescribed. Floor: Coulomb friction, at most mu*g*dt of
+    speed and mu*g*dt/(k*r) of spin per sub-step (rim contact: torque mu*m*g*r, inertia k*m*r^2). Robot
+    contact: inelastic along the normal (speculative: a gap may close within the sub-step), Coulomb
+    friction MU_DISC along the tangent, which also spins the frisbee."""
+    f = disc[s]
+    v = disc_vel[s]
+    w = disc_spin[s]
+    floor = vec2(0.0, 0.0)  # accumulated floor impulse per unit mass
+    twist = ti.f32(0.0)  # accumulated floor spin impulse (rad/s)
+    dom = domain[s]
+    decel = dom[1]
+    cap = decel * dts
+    spin_cap = decel * dts / (SPIN_K * DISC_RADIUS)
+    touched = False
+    mask = 0  # robots within 1 cm of the frisbee: the only possible contacts
     for i in range(N_ROBOTS):
-        for j in range(i + 1, N_ROBOTS):
+        impulse[s, i] = vec2(0.0, 0.0)
+        if near[s, i] == 1:
             a = pose[s, i]
-            b = pose[s, j]
-            dx = b[0] - a[0]
-            dy = b[1] - a[1]
+            dx = f[0] - a[0]
+            dy = f[1] - a[1]
+            if dx * dx + dy * dy < (RADIUS + DISC_RADIUS + 0.01) ** 2:
+                mask |= 1 << i
+    passes = CONTACT_ITERS
+    if mask == 0:
+        passes = 1  # the floor alone: one pass is exact
+    for _ in range(passes):
+        nf = vec2(floor[0] - v[0], floor[1] - v[1])
+        nl = norm(nf[0], nf[1])
+        if nl > cap:
+            nf = nf * (cap / nl)
+        v = vec2(v[0] + nf[0] - floor[0], v[1] + nf[1] - floor[1])
+        floor = nf
+        nt = ti.min(ti.max(twist - w, -spin_cap), spin_cap)
+        w += nt - twist
+        twist = nt
+        for i in range(N_ROBOTS):
+            if (mask >> i) & 1 == 1:
+                a = pose[s, i]
+                dx = f[0] - a[0]
+                dy = f[1] - a[1]
+                d = ti.sqrt(dx * dx + dy * dy)
+                gap = d - (RADIUS + DISC_RADIUS)
+                if d > 1e-9:
+                    nx = dx / d
+                    ny = dy / d
+                    m = motion[s, i]
+                    hd = midway[s, i]
+                    # the robot's contact point moves at v*heading + omega x (RADIUS n)
+                    rx = m[0] * hd[0] - m[1] * RADIUS * ny
+                    ry = m[0] * hd[1] + m[1] * RADIUS * nx
+                    acc = impulse[s, i]
+                    vn = (v[0] - rx) * nx + (v[1] - ry) * ny + ti.max(gap, 0.0) / dts
+                    jn = ti.max(acc[0] - vn, 0.0)
+                    djn = jn - acc[0]
+                    v = vec2(v[0] + djn * nx, v[1] + djn * ny)
+                    # tangent t = (-ny, nx); the frisbee's contact point moves at v.t - w*DISC_RADIUS
+                    vt = -(v[0] - rx) * ny + (v[1] - ry) * nx - w * DISC_RADIUS
+                    lim = dom[0] * jn
+                    jt = ti.min(ti.max(acc[1] - vt / (1.0 + 1.0 / SPIN_K), -lim), lim)
+                    djt = jt - acc[1]
+                    v = vec2(v[0] - djt * ny, v[1] + djt * nx)
+                    w -= djt / (SPIN_K * DISC_RADIUS)
+                    impulse[s, i] = vec2(jn, jt)
+                    if jn > 0.0:
+                        touched = True
+    disc_vel[s] = v
+    disc_spin[s] = w
+    # where the frisbee goes this sub-step: pushed, at its new velocity; sliding free, exactly (uniform
+    # deceleration along a straight line, stopping within the sub-step if it comes to rest)
+    step = v * dts
+    if not touched:
+        before = vec2(v[0] - floor[0], v[1] - floor[1])
+        sp0 = norm(before[0], before[1])
+        sp1 = norm(v[0], v[1])
+        if sp0 > 0.0:
+            dist = 0.5 * (sp0 + sp1) * dts
+            if sp1 == 0.0:
+                dist = ti.min(dist, sp0 * sp0 / (2.0 * decel))
+            step = before * (dist / sp0)
+    return step
+
+
+@ti.func
+def separate_robots(s, dts, it):
+    """Robot-robot overlaps split equally; on the first pass (it == 0), Coulomb friction (robot_friction times the
+    normal correction) cancels the contact points' relative sliding during this sub-step. Returns how many
+    pairs overlapped by more than 10 micrometres."""
+    found = 0
+    for i in range(N_ROBOTS):
+        if near[s, i] == 1:
+            for j in range(i + 1, N_ROBOTS):
+                a = pose[s, i]
+                b = pose[s, j]
+                dx = b[0] - a[0]
+                dy = b[1] - a[1]
+                d2 = dx * dx + dy * dy
+                if d2 < (2 * RADIUS) * (2 * RADIUS):
+                    d = ti.sqrt(d2)
+                    nx = ti.f32(1.0)
+                    ny = ti.f32(0.0)
+                    if d > 1e-9:
+                        nx = dx / d
+                        ny = dy / d
+                    half = 0.5 * (2 * RADIUS - d)
+                    if half > 5e-6:
+                        found += 1
+                    tx = ti.f32(0.0)
+                    ty = ti.f32(0.0)
+                    if it == 0:
+                        mi = motion[s, i]
+                        mj = motion[s, j]
+                        ki = midway[s, i]
+                        kj = midway[s, j]
+                        # contact points: i at +RADIUS n, j at -RADIUS n; tangent (-ny, nx)
+                        ui = -mi[0] * ki[0] * ny + mi[0] * ki[1] * nx + mi[1] * RADIUS
+                        uj = -mj[0] * kj[0] * ny + mj[0] * kj[1] * nx - mj[1] * RADIUS
+                        slide = (uj - ui) * dts
+                        lim = MU_ROBOT * 2.0 * half
+                        c = 0.5 * ti.min(ti.max(slide, -lim), lim)
+                        tx = -c * ny
+                        ty = c * nx
+                    pose[s, i] = vec3(a[0] - half * nx + tx, a[1] - half * ny + ty, a[2])
+                    pose[s, j] = vec3(b[0] + half * nx - tx, b[1] + half * ny - ty, b[2])
+    return found
+
+
+@ti.func
+def separate_disc(s):
+    """Residual robot-frisbee overlaps (a blocked push, a turning robot): the frisbee takes DISC_SHARE.
+    Returns how many overlapped by more than 10 micrometres."""
+    found = 0
+    for i in range(N_ROBOTS):
+        if near[s, i] == 1:
+            a = pose[s, i]
+            f = disc[s]
+            dx = f[0] - a[0]
+            dy = f[1] - a[1]
             d2 = dx * dx + dy * dy
-            if d2 < (2 * RADIUS) * (2 * RADIUS):
+            reach = RADIUS + DISC_RADIUS
+            if d2 < reach * reach:
                 d = ti.sqrt(d2)
                 nx = ti.f32(1.0)
                 ny = ti.f32(0.0)
                 if d > 1e-9:
                     nx = dx / d
                     ny = dy / d
-                half = 0.5 * (2 * RADIUS - d)
-                pose[s, i] = vec3(a[0] - half * nx, a[1] - half * ny, a[2])
-                pose[s, j] = vec3(b[0] + half * nx, b[1] + half * ny, b[2])
-
-
-@ti.func
-def push_disc(s, dts):
-    for i in range(N_ROBOTS):
-        a = pose[s, i]
-        f = disc[s]
-        dx = f[0] - a[0]
-        dy = f[1] - a[1]
-        d2 = dx * dx + dy * dy
-        reach = RADIUS + DISC_RADIUS
-        if d2 < reach * reach:
-            d = ti.sqrt(d2)
-            nx = ti.f32(1.0)
-            ny = ti.f32(0.0)
-            if d > 1e-9:
-                nx = dx / d
-                ny = dy / d
-            ov = reach - d
-            disc[s] = vec2(f[0] + DISC_SHARE * ov * nx, f[1] + DISC_SHARE * ov * ny)
-            disc_vel[s] += vec2(nx, ny) * (DISC_SHARE * ov / dts)
-            pose[s, i] = vec3(a[0] - (1 - DISC_SHARE) * ov * nx, a[1] - (1 - DISC_SHARE) * ov * ny, a[2])
+                ov = reach - d
+                if ov > 1e-5:
+                    found += 1
+                disc[s] = vec2(f[0] + DISC_SHARE * ov * nx, f[1] + DISC_SHARE * ov * ny)
+                pose[s, i] = vec3(a[0] - (1 - DISC_SHARE) * ov * nx, a[1] - (1 - DISC_SHARE) * ov * ny, a[2])
+    return found
 
 
 @ti.func
@@ -497,20 +723,24 @@ def relocate_disc(s):
         k += 1
     disc[s] = f
     disc_vel[s] = vec2(0.0, 0.0)
+    disc_spin[s] = 0.0
     relocated[s] += 1
 
 
 @ti.func
-def physics_substep(s, dts):
+def physics_substep(s, dts, sub):
     start = disc[s]
     x_before = start[0]
-    integrate_robots(s, dts)
-    disc[s] = start + disc_vel[s] * dts
-    disc_vel[s] *= DISC_DECAY
-    for _ in range(CONTACT_ITERS):
-        separate_robots(s)
-        push_disc(s, dts)
+    step = push_disc(s, dts)
+    integrate_robots(s, dts, sub)
+    disc[s] = start + step
+    it = 0
+    while it < CONTACT_ITERS:  # projection passes, until nothing overlaps
+        found = separate_robots(s, dts, it) + separate_disc(s)
         keep_in_arena(s)
+        it += 1
+        if found == 0:
+            break
     f = disc[s]
     touching = 0
     if f[0] + DISC_RADIUS >= HALF_X:
@@ -526,16 +756,45 @@ def physics_substep(s, dts):
 
 
 @ti.func
+def physics_step(s):
+    """One control step of physics: SUBSTEPS sub-steps if anything may touch or the frisbee moves, else
+    one exact step (every robot then drives its whole arc; nothing else changes)."""
+    busy = mark_near(s)
+    fv = disc_vel[s]
+    if fv[0] != 0.0 or fv[1] != 0.0 or disc_spin[s] != 0.0:
+        busy = 1
+    if busy == 1:
+        for sub in range(SUBSTEPS):
+            physics_substep(s, DT / SUBSTEPS, sub)
+    else:
+        integrate_robots(s, DT, 0)
+
+
+@ti.func
+def draw_domain(s, seed):
+    """This scenario's physics numbers: the profile's, or (RANDOMISE) scaled by keyed-random factors."""
+    d = ti.Vector([MU_DISC, FLOOR_DECEL, WHEEL_NOISE, 1.0], ti.f32)
+    if RANDOMISE == 1:
+        for k in ti.static(range(3)):
+            u = rand01(seed, scenario[s], ti.u32(0), ti.u32(0), ti.u32(CH_DOMAIN + k))
+            d[k] *= RANDOM_RANGES[k][0] + (RANDOM_RANGES[k][1] - RANDOM_RANGES[k][0]) * u
+        u = rand01(seed, scenario[s], ti.u32(0), ti.u32(0), ti.u32(CH_DOMAIN + 3))
+        d[3] = 0.0
+        if u < 0.5:
+            d[3] = 1.0
+    domain[s] = d
+
+
+@ti.func
 def control_step(s, seed, tick):
     for i in range(N_ROBOTS):
         sense(s, i, seed, tick)
-    fresh[s] = 0
+    age[s] += 1
     for i in range(N_ROBOTS):
         w = control(s, i, seed, tick)
         drive(s, i, seed, tick, w)
     relocated[s] = 0
-    for _ in range(SUBSTEPS):
-        physics_substep(s, DT / SUBSTEPS)
+    physics_step(s)
 
 
 # ---- kernels --------------------------------------------------------------------------------
@@ -567,12 +826,15 @@ def clear_controllers(n_sims: ti.i32, changed: ti.types.ndarray(dtype=ti.i32, nd
 
 
 @ti.kernel
-def clear_world(n_sims: ti.i32):
+def clear_world(n_sims: ti.i32, seed: ti.u32):
+    """Zero the frisbee's motion, the fitness sums and the robots' outputs; draw each scenario's domain."""
     for s in range(n_sims):
+        draw_domain(s, seed)
         sum_dx[s] = 0.0
         relocated[s] = 0
-        fresh[s] = 1
+        age[s] = 0
         disc_vel[s] = vec2(0.0, 0.0)
+        disc_spin[s] = 0.0
         for i in range(N_ROBOTS):
             wheels[s, i] = vec2(0.0, 0.0)
             status[s, i] = FAILURE

@@ -14,7 +14,7 @@ from btlang import f32math as fm
 from btlang.ast import Node
 from btlang.errors import BtlangError
 from btlang.interpreter import flatten
-from btlang.nodes import REGISTERS
+from btlang.nodes import REGISTERS, split_component
 
 ARGS = "s, r, seed, tick"
 
@@ -63,6 +63,19 @@ def _leaf(op: str, a: tuple, idx: int, key: int) -> list[str]:
             f"v = read_reg(s, r, {_reg(a[1])})",
             f"w = read_reg(s, r, {_reg(a[2])})",
             f"write_reg(s, r, {_reg(a[0])}, v[0] + w[0], v[1] + w[1], {idx})",
+            "st = SUCCESS",
+        ]
+    if op == "maddc":
+        reg, comp = split_component(a[0])
+        reg1, comp1 = split_component(a[1])
+        reg2, comp2 = split_component(a[2])
+        value = f"v[{comp1}] + ti.f32({_f(a[3])}) * u[{comp2}]"
+        x, y = (value, "w[1]") if comp == 0 else ("w[0]", value)
+        return [
+            f"w = read_reg(s, r, {_reg(reg)})",
+            f"v = read_reg(s, r, {_reg(reg1)})",
+            f"u = read_reg(s, r, {_reg(reg2)})",
+            f"write_reg(s, r, {_reg(reg)}, {x}, {y}, {idx})",
             "st = SUCCESS",
         ]
     if op == "ifanglt":

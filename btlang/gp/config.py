@@ -27,7 +27,7 @@ class GPConfig:
     min_children: int = 2
     max_children: int = 3
     # "grow": probability that a non-root node above the depth limit is a leaf; None means
-    # Koza's choice, uniform over all node kinds (leaves are then 2/3 of the table).
+    # Koza's choice, uniform over all node kinds (leaves are then 17/25 of the table).
     grow_leaf_prob: float | None = None
     # Node kinds never generated. Empty: the prefix's `avoiding` may appear inside evolved
     # trees (it is a pre-designed sub-behaviour, paper section 2).

@@ -15,7 +15,7 @@ from btlang.ast import Node, get_subtree, iter_with_paths, node_count
 from btlang.gp.config import DEFAULT_GP, SIZE_LIMIT, GPConfig
 from btlang.gp.generate import random_tree
 from btlang.gp.keys import fresh_keys, graft
-from btlang.gp.primitives import choice, other_register, perturb_number, same_signature
+from btlang.gp.primitives import NAME_KINDS, choice, other_register, perturb_number, same_signature
 
 Path = tuple[int, ...]
 
@@ -62,7 +62,7 @@ def mutate_params(
 ) -> Node:
     """Each parameter, in preorder, mutated with probability ``p``: a Gaussian step
     clipped to the legal range (K, A, P), a step of one (N), or another register
-    of the same kind (W, V)."""
+    (W, V) or register component (X, S) of the same kind."""
 
     def walk(n: Node) -> Node:
         args: list = []
@@ -71,7 +71,7 @@ def mutate_params(
                 args.append(walk(arg))
             elif rng.random() >= p:
                 args.append(arg)
-            elif code in ("W", "V"):
+            elif code in NAME_KINDS:
                 args.append(other_register(rng, code, arg))
             else:
                 args.append(perturb_number(rng, code, arg, config))

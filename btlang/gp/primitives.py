@@ -15,7 +15,26 @@ import numpy as np
 
 from btlang.ast import Node
 from btlang.gp.config import GPConfig
-from btlang.nodes import GENERATE_RANGES, NODES, PARAM_RANGES, READABLE, WRITABLE, NodeKind
+from btlang.nodes import (
+    GENERATE_RANGES,
+    NODES,
+    PARAM_RANGES,
+    READABLE,
+    READABLE_COMPONENTS,
+    WRITABLE,
+    WRITABLE_COMPONENTS,
+    NodeKind,
+)
+
+# The register-like argument kinds and what each may name: whole registers (W, V) or one
+# component of a register (X: of a writable one, S: of any).
+NAME_CHOICES: dict[str, tuple[str, ...]] = {
+    "W": WRITABLE,
+    "V": READABLE,
+    "X": WRITABLE_COMPONENTS,
+    "S": READABLE_COMPONENTS,
+}
+NAME_KINDS = tuple(NAME_CHOICES)
 
 T = TypeVar("T")
 
@@ -45,7 +64,8 @@ def same_signature(kind: NodeKind, config: GPConfig) -> tuple[NodeKind, ...]:
 
 
 def registers(code: str) -> tuple[str, ...]:
-    return WRITABLE if code == "W" else READABLE
+    """The names an argument of kind ``code`` (W, V, X or S) may take."""
+    return NAME_CHOICES[code]
 
 
 def random_number(rng: np.random.Generator, code: str, config: GPConfig) -> float | int:
@@ -57,7 +77,7 @@ def random_number(rng: np.random.Generator, code: str, config: GPConfig) -> floa
 
 
 def random_param(rng: np.random.Generator, code: str, config: GPConfig) -> str | float | int:
-    if code in ("W", "V"):
+    if code in NAME_KINDS:
         return choice(rng, registers(code))
     return random_number(rng, code, config)
 
@@ -77,7 +97,8 @@ def perturb_number(rng: np.random.Generator, code: str, value: float | int, conf
 
 
 def other_register(rng: np.random.Generator, code: str, name: str) -> str:
-    """A different register of the same kind (the same one if it is the only one)."""
+    """A different register (W, V) or component (X, S) of the same kind (the same one
+    if it is the only one): a component may change register, letter or both."""
     others = tuple(r for r in registers(code) if r != name)
     return choice(rng, others) if others else name
 

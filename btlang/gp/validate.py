@@ -2,7 +2,7 @@
 
 ``check_tree`` returns human-readable problems (empty when valid): an unknown
 node, arguments that do not match the signature (child, writable or readable
-register, number kind and range), a probabilistic node without a positive key,
+register or register component, number kind and range), a probabilistic node without a positive key,
 a key on another node, a key used twice, and, when given, a size or depth
 above a limit. The genetic operators' tests use it on every result.
 """
@@ -10,7 +10,15 @@ above a limit. The genetic operators' tests use it on every result.
 from __future__ import annotations
 
 from btlang.ast import Node, depth, iter_with_paths, node_count
-from btlang.nodes import NODES, PARAM_RANGES, READABLE, WRITABLE, param_in_range
+from btlang.nodes import (
+    NODES,
+    PARAM_RANGES,
+    READABLE,
+    READABLE_COMPONENTS,
+    WRITABLE,
+    WRITABLE_COMPONENTS,
+    param_in_range,
+)
 
 
 def _check_arg(code: str, arg: object) -> str | None:
@@ -22,6 +30,10 @@ def _check_arg(code: str, arg: object) -> str | None:
         return None if arg in WRITABLE else f"expected a writable register, found {arg!r}"
     if code == "V":
         return None if arg in READABLE else f"expected a register, found {arg!r}"
+    if code == "X":
+        return None if arg in WRITABLE_COMPONENTS else f"expected a writable component, found {arg!r}"
+    if code == "S":
+        return None if arg in READABLE_COMPONENTS else f"expected a register component, found {arg!r}"
     want = int if code == "N" else float
     if type(arg) is not want:
         return f"expected {code} as {want.__name__}, found {arg!r}"

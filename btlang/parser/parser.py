@@ -1,7 +1,8 @@
 """Recursive-descent parser: tokens to an immutable ``Node`` tree.
 
 Arguments are typed by the node table (``btlang.nodes``): a ``C`` takes a tree,
-``W``/``V`` a register name, ``K``/``A``/``P``/``N`` a number in range. Defines
+``W``/``V`` a register name, ``X``/``S`` a register component (``vgoal.x``),
+``K``/``A``/``P``/``N`` a number in range. Defines
 are expanded where they are used; the file's defines are kept in the returned
 ``Program`` so a library can be printed back. Probabilistic nodes without an
 explicit ``:key`` get keys when they are read: first those in defines (in file
@@ -17,12 +18,23 @@ import math
 
 from btlang.ast import Node, Program
 from btlang.errors import ParseError
-from btlang.nodes import NODES, PARAM_RANGES, REGISTERS, WRITABLE
+from btlang.nodes import (
+    COMPONENT_KINDS,
+    COMPONENTS,
+    NODES,
+    PARAM_RANGES,
+    READABLE_COMPONENTS,
+    REGISTERS,
+    WRITABLE,
+    WRITABLE_COMPONENTS,
+)
 from btlang.parser.tokenizer import EOF, KEYWORD, LPAREN, NAME, NUMBER, RPAREN, Token, tokenize
 
 _KIND_WORDS = {
     "W": "a writable register",
     "V": "a register",
+    "X": "a writable component",
+    "S": "a component",
     "K": "a number",
     "A": "an angle in degrees",
     "P": "a probability",
@@ -152,6 +164,8 @@ class _Parser:
             raise self.error(f"cannot define '{name}': it is a node name", name_tok.pos)
         if name in REGISTERS:
             raise self.error(f"cannot define '{name}': it is a register name", name_tok.pos)
+        if name in READABLE_COMPONENTS:
+            raise self.error(f"cannot define '{name}': it is a register component", name_tok.pos)
         if name in self.defines:
             raise self.error(f"'{name}' is already defined", name_tok.pos)
         self.current_define = name
@@ -215,6 +229,8 @@ class _Parser:
             return self.defines[name]
         if name in REGISTERS:
             raise self.error(f"expected a tree, found register '{name}'", t.pos)
+        if name in READABLE_COMPONENTS:
+            raise self.error(f"expected a tree, found component '{name}'", t.pos)
         if name in self.later_defines:
             raise self.error(
                 f"'{name}' is used before its define at {self.where(self.later_defines[name])} "
@@ -248,6 +264,8 @@ class _Parser:
                 args.append(self.parse_tree())
             elif spec in ("W", "V"):
                 args.append(self.register_arg(name, pos, spec))
+            elif spec in COMPONENT_KINDS:
+                args.append(self.component_arg(name, pos, spec))
             else:
                 args.append(self.number_arg(name, pos, spec))
         n_children = sum(1 for a in args if isinstance(a, Node))
@@ -300,6 +318,10 @@ class _Parser:
                 if spec == "W" and not REGISTERS[t.text].writable:
                     raise self.error(f"{where}, found read-only register '{t.text}'", t.pos)
                 return t.text
+            if t.text in READABLE_COMPONENTS:
+                raise self.error(
+                    f"{where}, found component '{t.text}' (this argument takes a whole register)", t.pos
+                )
             if t.text in NODES or t.text in self.defines:
                 what = "node" if t.text in NODES else "define"
                 raise self.error(f"{where}, found {what} '{t.text}'", t.pos)
@@ -310,6 +332,46 @@ class _Parser:
             raise self.error(f"{where}, found a tree", t.pos)
         raise self.error(f"{where}, found {t.describe()}", t.pos)
 
+    def component_arg(self, node: str, pos: int, spec: str) -> str:
+        """A register component ``REG.x`` / ``REG.y``: writable ones only for ``X``."""
+        t = self.next()
+        if spec == "X":
+            want = "a writable component (" + ", ".join(WRITABLE_COMPONENTS) + ")"
+        else:
+            want = "a component (REG.x or REG.y, REG one of " + ", ".join(REGISTERS) + ")"
+        where = f"argument {pos} of '{node}' must be {want}"
+        if t.type != NAME:
+            raise self.error(f"{where}, found {_found(t)}", t.pos)
+        text = t.text
+        reg, dot, comp = text.partition(".")
+        if not dot:
+            if text in REGISTERS:
+                if spec == "X" and not REGISTERS[text].writable:
+                    raise self.error(f"{where}, found read-only register '{text}'", t.pos)
+                raise self.error(
+                    f"{where}, found register '{text}' (write '{text}.x' or '{text}.y' for one component)",
+                    t.pos,
+                )
+            if text in NODES or text in self.defines:
+                what = "node" if text in NODES else "define"
+                raise self.error(f"{where}, found {what} '{text}'", t.pos)
+            hint = _did_you_mean(text, READABLE_COMPONENTS)
+            raise self.error(f"{where}, found unknown component '{text}'{hint}", t.pos)
+        if reg not in REGISTERS:
+            raise self.error(
+                f"{where}, found '{text}', a component of unknown register '{reg}'"
+                f"{_did_you_mean(reg, REGISTERS)}",
+                t.pos,
+            )
+        if comp not in COMPONENTS:
+            raise self.error(
+                f"{where}, found '{text}': a component is '.x' or '.y' (write '{reg}.x' or '{reg}.y')",
+                t.pos,
+            )
+        if spec == "X" and not REGISTERS[reg].writable:
+            raise self.error(f"{where}, found read-only component '{text}'", t.pos)
+        return text
+
     def number_arg(self, node: str, pos: int, spec: str) -> float | int:
         t = self.next()
         lo, hi = PARAM_RANGES[spec]
@@ -319,6 +381,8 @@ class _Parser:
             found = _found(t)
             if t.type == NAME and t.text in REGISTERS:
                 found = f"register '{t.text}'"
+            elif t.type == NAME and t.text in READABLE_COMPONENTS:
+                found = f"component '{t.text}'"
             elif t.type == NAME and t.text in _NON_FINITE_WORDS:
                 found = f"'{t.text}' (numbers must be finite)"
             raise self.error(f"{where}, found {found}", t.pos)

@@ -3,11 +3,14 @@
 Every answer is a sound over-approximation under the contract (spec section 2):
 
 - ``statuses(t)``: the statuses ``t`` can return on some tick, in some state;
-- ``writes(t)`` / ``reads(t)``: the registers ``t`` may write / read;
+- ``writes(t)`` / ``reads(t)``: the registers ``t`` may write / read (a node
+  that writes or reads one component, ``maddc``, counts for the whole register);
 - ``has_memory(t)`` / ``is_stochastic(t)``: whether ``t`` holds a memory node
   (``seqm``, ``selm``, ``repeat``) / a probabilistic node;
-- ``TreeFacts``: whole-tree facts (registers never written, registers live,
-  i.e. whose value can reach an observer: the motor law or a query's status).
+- ``TreeFacts``: whole-tree facts, per register *component* (``vgoal.x``): the
+  components some node may write, and the live ones, whose value can reach an
+  observer (the motor law or a query's status). Component precision matters for
+  ``maddc``: a write to ``vgoal.x`` leaves ``vgoal.y`` as it was.
 
 A subtree's only observable effects are its status and its register writes;
 its memory is private to it, and its random draws are counter-based (keyed by
@@ -20,24 +23,41 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import lru_cache
 
+import numpy as np
+
 from btlang.ast import Node, iter_preorder
-from btlang.nodes import FAILURE, RUNNING, SUCCESS
+from btlang.nodes import FAILURE, RUNNING, SUCCESS, components_of
 
 S, F, R = SUCCESS, FAILURE, RUNNING
+f32 = np.float32
+F32_TINY = 2.0**-126  # the smallest normal float32
 ALL = frozenset((S, F, R))
 CACHE_SIZE = 1 << 16
 
-# Actions that write their first argument: W := f(reads).
-WRITE_ACTIONS = frozenset(("movcv", "movv", "mulas", "rotav", "addv"))
+# Actions that write their first argument: W := f(reads), or one component X := f(reads).
+WRITE_ACTIONS = frozenset(("movcv", "movv", "mulas", "rotav", "addv", "maddc"))
+COMPONENT_ACTIONS = frozenset(("maddc",))  # write one component X from components S
 QUERIES_READING = frozenset(("ifanglt", "iflenlt", "ifprob"))
 MEMORY_NODES = frozenset(("seqm", "selm", "repeat"))
 _STOP = {"seq": F, "seqm": F, "sel": S, "selm": S}  # the status that ends a composite early
 _DONE = {"seq": S, "seqm": S, "sel": F, "selm": F}  # the status when every child passed
 
 
+def register_of(name: str) -> str:
+    """The register of a register or component argument: ``vgoal.x`` -> ``vgoal``."""
+    return name.partition(".")[0]
+
+
+def target(n: Node) -> str:
+    """The register a write action writes (all of it, or one component)."""
+    return register_of(n.args[0])
+
+
 def action_reads(n: Node) -> tuple[str, ...]:
     """Registers a write action reads (for ``mulas`` its own target too)."""
     a = n.args
+    if n.op == "maddc":
+        return (register_of(a[1]), register_of(a[2]))
     if n.op == "movv":
         return (a[1],)
     if n.op == "mulas":
@@ -52,7 +72,7 @@ def action_reads(n: Node) -> tuple[str, ...]:
 def node_writes(n: Node) -> frozenset[str]:
     """Registers this node itself (not its children) may write."""
     if n.op in WRITE_ACTIONS:
-        return frozenset((n.args[0],))
+        return frozenset((target(n),))
     if n.op == "avoiding":
         return frozenset(("vgoal",))
     return frozenset()
@@ -65,6 +85,21 @@ def node_reads(n: Node) -> frozenset[str]:
     if n.op in QUERIES_READING:
         return frozenset((n.args[0],))
     return frozenset()
+
+
+def written_components(n: Node) -> frozenset[str]:
+    """Register components this node itself may write (``vgoal.x``, ...)."""
+    if n.op in COMPONENT_ACTIONS:
+        return frozenset((n.args[0],))
+    return frozenset(c for r in node_writes(n) for c in components_of(r))
+
+
+def component_sources(n: Node) -> frozenset[str]:
+    """Components whose values a write action's result depends on (for a whole-vector
+    action every component of every register it reads: an over-approximation)."""
+    if n.op in COMPONENT_ACTIONS:
+        return frozenset((n.args[1], n.args[2]))
+    return frozenset(c for r in action_reads(n) for c in components_of(r))
 
 
 @lru_cache(maxsize=CACHE_SIZE)
@@ -135,29 +170,39 @@ def statuses(t: Node) -> frozenset[int]:
         return frozenset((S,))
     if op == "avoiding":
         return frozenset((R, F))
+    # Parameters are compared as the interpreters compare them, rounded to float32
+    # (float32(1e-50) is 0, float32(1.00000001) is 1). A positive parameter below the
+    # smallest normal float32 may be subnormal, and whether it then counts as 0 depends on
+    # the FPU's flush-to-zero mode (Taichi sets it): no single status is claimed for it.
     if op == "prob":
         p = t.args[0]
         if p <= 0:
             return frozenset((F,))  # rand01 >= 0 is never < 0
-        if p >= 1:
+        if f32(p) >= 1:
             return frozenset((S,))  # rand01 <= 1 - 2**-24 is always < 1
         return frozenset((S, F))
     if op == "ifprob":
         v, k = t.args
         if k <= 0 or v == "vzero":
             return frozenset((F,))  # probability clamp(k*|v|) is 0
+        if v == "vfwd" and f32(k) >= 1:
+            return frozenset((S,))  # |vfwd| = 1 exactly: probability clamp(k) = 1
         return frozenset((S, F))
     if op == "iflenlt":
         v, k = t.args
         if k <= 0:
             return frozenset((F,))  # |v| >= 0
-        if v == "vzero":
-            return frozenset((S,))
+        if v == "vzero" and k >= F32_TINY:
+            return frozenset((S,))  # |vzero| = 0 < float32(k)
+        if v == "vfwd":  # |vfwd| = sqrt(1*1 + 0*0) = 1 exactly
+            return frozenset((S,) if f32(k) > 1 else (F,))
         return frozenset((S, F))
     if op == "ifanglt":
         v, a = t.args
-        if v == "vzero" or a <= -180:
+        if v == "vzero" or f32(a) <= -180:
             return frozenset((F,))  # float32 angles lie in [-180, 180]
+        if v == "vfwd" and (a <= 0 or a >= F32_TINY):  # angle(vfwd) = atan2(0, 1) = 0 exactly
+            return frozenset((S,) if a > 0 else (F,))
         return frozenset((S, F))
     if t.kind.group == "query":
         return frozenset((S, F))
@@ -193,37 +238,50 @@ def can_run(t: Node) -> bool:
     return R in statuses(t)
 
 
-def overwrites_first(n: Node, reg: str) -> bool:
-    """``n`` always succeeds and sets all of ``reg`` from values not including ``reg``."""
+def overwrites_first(n: Node, comp: str) -> bool:
+    """``n`` always succeeds and sets the component ``comp`` (``vgoal.x``) from values
+    not including ``comp``: a whole-vector action (not ``mulas``) writing its register
+    without reading that register, or a ``maddc`` writing ``comp`` from other components."""
+    if n.op in COMPONENT_ACTIONS:
+        return n.args[0] == comp and comp not in (n.args[1], n.args[2])
+    reg = register_of(comp)
     return n.op in WRITE_ACTIONS and n.op != "mulas" and n.args[0] == reg and reg not in action_reads(n)
 
 
 @dataclass(frozen=True)
 class TreeFacts:
-    """Whole-tree facts for context guards. No rewrite adds a read of a writable
-    register or a write that was not in the subtree it replaced, so the facts
-    stay true while a pass rewrites the tree."""
+    """Whole-tree facts for context guards, per register component (``vgoal.x``).
+    No rewrite adds a read of a writable register or a write of a component that was
+    not in the subtree it replaced, so the facts stay true while a pass rewrites the
+    tree."""
 
-    written: frozenset[str]  # writable registers some node may write
-    live: frozenset[str]  # registers whose value can reach the motor law or a query
+    written: frozenset[str]  # components of writable registers some node may write
+    live: frozenset[str]  # components whose value can reach the motor law or a query
+
+    def register_written(self, reg: str) -> bool:
+        return any(c in self.written for c in components_of(reg))
+
+    def register_live(self, reg: str) -> bool:
+        return any(c in self.live for c in components_of(reg))
 
 
 def tree_facts(tree: Node) -> TreeFacts:
     nodes = list(iter_preorder(tree))
     written: set[str] = set()
     for n in nodes:
-        written |= node_writes(n)
-    live = {"vgoal"}  # the motor law reads vgoal after every tick
+        written |= written_components(n)
+    live = set(components_of("vgoal"))  # the motor law reads vgoal after every tick
     for n in nodes:
         if n.op in QUERIES_READING:
-            live.add(n.args[0])
+            live.update(components_of(n.args[0]))
     changed = True
     while changed:
         changed = False
         for n in nodes:
-            if n.op in WRITE_ACTIONS and n.args[0] in live:
-                new = set(action_reads(n)) - live
+            if n.op in WRITE_ACTIONS and not written_components(n).isdisjoint(live):
+                new = component_sources(n) - live
                 if new:
                     live |= new
                     changed = True
     return TreeFacts(frozenset(written), frozenset(live))
+

@@ -9,7 +9,8 @@ A pattern is a btlang tree with holes (reducer stage, like egg's ``rewrite!``):
 - ``?x`` matches one argument (a subtree, a register or a number); a variable
   used twice must match equal values.
 - ``?xs...`` matches a run of zero or more arguments.
-- a register name (``vzero``) or a number (``0``, ``1``) matches itself;
+- a register name (``vzero``), a register component (``vzero.x``) or a number
+  (``0``, ``1``) matches itself;
   numbers compare by value, so ``0`` matches both ``0`` and ``-0``.
 
 Replacements are patterns too: variables are substituted and literal nodes are
@@ -25,7 +26,7 @@ from dataclasses import dataclass
 
 from btlang.ast import Node
 from btlang.errors import BtlangError
-from btlang.nodes import NODES, REGISTERS
+from btlang.nodes import NODES, READABLE_COMPONENTS, REGISTERS
 
 Bindings = dict[str, object]
 
@@ -77,7 +78,7 @@ def _atom(tok: str, text: str) -> Var | NodePat | str | float:
         return Var(tok[1:-3] if many else tok[1:], many)
     if tok in NODES:
         return NodePat(tok, ())
-    if tok in REGISTERS:
+    if tok in REGISTERS or tok in READABLE_COMPONENTS:
         return tok
     try:
         return float(tok)

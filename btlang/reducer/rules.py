@@ -10,7 +10,8 @@ node shifts nobody else's numbers), register saturation at +-1e6.
 
 Floating point: all values are finite (sensors are bounded, registers saturate,
 constants are at most 1000 in magnitude), so the only corner case is the sign of
-zero. Every operation and observer in btlang treats +0 and -0 alike up to the
+zero; parameters are compared as float32, as the interpreters compare them.
+Every operation and observer in btlang treats +0 and -0 alike up to the
 sign of a zero result (sums, products, the polynomial atan2, norm, comparisons,
 the motor law), so laws such as ``mulas W V 0 -> success`` may change the sign
 of a zero register component and nothing else. ``docs/reducer.md`` has the
@@ -25,7 +26,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 from btlang.ast import Node, iter_preorder
-from btlang.nodes import WRITABLE
+from btlang.nodes import WRITABLE, ZERO_COMPONENTS, components_of, split_component
 from btlang.reducer import analysis as an
 from btlang.reducer.patterns import Bindings, NodePat, Var, build, parse_pattern
 
@@ -106,31 +107,41 @@ def _fold(b: Bindings, f: an.TreeFacts) -> Node:
 
 def _dead_target(b: Bindings, f: an.TreeFacts) -> bool:
     x = _node(b, "x")
-    return x.op in an.WRITE_ACTIONS and x.args[0] not in f.live
+    return x.op in an.WRITE_ACTIONS and an.written_components(x).isdisjoint(f.live)
+
+
+def _unwritten_args(x: Node, f: an.TreeFacts) -> tuple:
+    """``x``'s arguments with every read of a never-written register (V) or component (S)
+    replaced by the constant zero ``vzero`` / ``vzero.x`` / ``vzero.y``."""
+    args = list(x.args)
+    for i, spec in enumerate(x.kind.signature):
+        a = args[i]
+        if spec == "V" and a in WRITABLE and not f.register_written(a):
+            args[i] = "vzero"
+        elif spec == "S" and a not in f.written:
+            reg, comp = split_component(a)
+            if reg in WRITABLE:
+                args[i] = components_of("vzero")[comp]
+    return tuple(args)
 
 
 def _reads_unwritten(b: Bindings, f: an.TreeFacts) -> bool:
     x = _node(b, "x")
-    return any(r not in f.written and r in WRITABLE for r in an.node_reads(x))
+    return bool(an.node_reads(x) & set(WRITABLE)) and _unwritten_args(x, f) != x.args
 
 
 def _zero_unwritten(b: Bindings, f: an.TreeFacts) -> Node:
     x = _node(b, "x")
-    kind = x.kind
-    args = list(x.args)
-    for i, spec in enumerate(kind.signature):
-        if spec == "V" and args[i] in WRITABLE and args[i] not in f.written:
-            args[i] = "vzero"
-    return Node(x.op, tuple(args), x.key)
+    return Node(x.op, _unwritten_args(x, f), x.key)
 
 
 def _dead_write(b: Bindings, f: an.TreeFacts) -> bool:
     a, later = _node(b, "a"), _node(b, "b")
     if a.op not in an.WRITE_ACTIONS:
         return False
-    reg = a.args[0]
-    if not an.overwrites_first(later, reg):
+    if not all(an.overwrites_first(later, c) for c in an.written_components(a)):
         return False
+    reg = an.target(a)
     return all(an.statuses(m) == {an.S} and reg not in an.reads(m) for m in b["mid"])  # type: ignore[attr-defined]
 
 
@@ -194,6 +205,14 @@ def _self_move(b: Bindings, f: an.TreeFacts) -> bool:
     return b["w"] == b["v"]
 
 
+def _zero_factor(b: Bindings, f: an.TreeFacts) -> bool:
+    return b["b"] in ZERO_COMPONENTS and b["k"] != 0
+
+
+def _not_canonical_zero(b: Bindings, f: an.TreeFacts) -> bool:
+    return b["b"] != "vzero.x"
+
+
 # -- the rules ------------------------------------------------------------------
 def _composite_rules() -> list[Rule]:
     out: list[Rule] = []
@@ -227,10 +246,10 @@ def _composite_rules() -> list[Rule]:
                      f"({k} ?xs... ?mid... ?b ?ys...)",
                      guard=_dead_write, pre=_has_overwrite_after_write,
                      law="a write action followed, through children that always succeed and do not "
-                         "read its register, by an action that always overwrites the whole register "
-                         "without reading it: the first value is never read (the motor law reads "
-                         "vgoal only after the tick; neither action returns R, so neither is a "
-                         "resume point)")
+                         "read its register, by an action that always overwrites every component the "
+                         "first wrote without reading it (a write to vgoal.x does not overwrite "
+                         "vgoal.y): the first value is never read (the motor law reads vgoal only "
+                         "after the tick; neither action returns R, so neither is a resume point)")
                 for k in ("seq", "seqm")
             ]
         out.append(
@@ -308,12 +327,24 @@ RULES: tuple[Rule, ...] = tuple(
         Rule("mulas-zero-vector", "(mulas ?w vzero ?k)", "success", law="W + K*0 = W up to zero signs"),
         Rule("movv-self", "(movv ?w ?v)", "success", guard=_self_move,
              law="W := W; the value is already saturated"),
+        Rule("maddc-zero-factor", "(maddc ?x ?a ?b ?k)", "(maddc ?x ?a ?b 0)", guard=_zero_factor,
+             law="S2 is a constant zero component (vzero.x, vzero.y, vfwd.y): K*0 is a zero for every "
+                 "finite K, so X := S1 + K*0 = S1 + 0*0 whatever K is (equal up to zero signs): K "
+                 "is normalised to 0"),
+        Rule("maddc-zero-k", "(maddc ?x ?a ?b 0)", "(maddc ?x ?a vzero.x 0)", guard=_not_canonical_zero,
+             law="0*S2 is a zero for every S2 (all values finite), so X := S1 + 0*S2 = S1 + 0*0 "
+                 "(equal up to zero signs): S2 is normalised to vzero.x (one register read fewer)"),
+        Rule("maddc-self", "(maddc ?x ?x vzero.x 0)", "success",
+             law="X := X + 0*0 = X up to zero signs; the value is already saturated and the other "
+                 "component is untouched"),
         # -- effects (whole-tree context) ---------------------------------------------
         Rule("write-to-dead-register", "?x", "success", guard=_dead_target,
-             law="an action writing a register whose value never reaches the motor law or a query "
-                 "(through any chain of actions) has no observable effect, and always succeeds"),
+             law="an action writing a register, or a component of one, whose value never reaches the "
+                 "motor law or a query (through any chain of actions, component by component) has no "
+                 "observable effect, and always succeeds"),
         Rule("unwritten-register-is-zero", "?x", _zero_unwritten, guard=_reads_unwritten,
-             law="a writable register no node ever writes keeps its initial value (0, 0): read vzero"),
+             law="a writable register no node ever writes keeps its initial value (0, 0): read vzero; "
+                 "likewise a component no node writes reads as vzero.x / vzero.y"),
         Rule("sel-avoiding-fails-later", "(sel ?xs... avoiding ?ys...)", _avoiding_fails,
              guard=_later_avoiding,
              law="children after an avoiding child of a sel are only ticked in a tick where it "
