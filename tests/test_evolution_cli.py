@@ -9,12 +9,13 @@ import pytest
 
 pytest.importorskip("runtime.simulator", reason="the simulator (runtime issue) is not built yet")
 
+from btlang.ast import strip_prefix  # noqa: E402
 from btlang.cli.main import main  # noqa: E402
 from btlang.evolution.store import RunStore  # noqa: E402
-from btlang.parser import parse_file  # noqa: E402
+from btlang.parser import parse, parse_file  # noqa: E402
 
 TINY = ["--islands", "2", "--pop", "16", "--seconds", "10", "--robots", "4", "--seed", "5",
-        "--swap-every", "10"]
+        "--swap-every", "10", "--fresh", "16"]
 
 
 def evolve(*argv: str) -> int:
@@ -34,10 +35,17 @@ def test_tiny_run_writes_everything(tmp_path, capsys):
     assert evolve(*TINY, "--generations", "3", "--out", str(out)) == 0
     text = capsys.readouterr().out
     assert "gen   3/3" in text and "sims/s" in text and str(out / "best.bt") in text
+    assert "EA fitness" in text and "fresh fitness over 16 held-out runs" in text
     best, reduced = parse_file(str(out / "best.bt")), parse_file(str(out / "best.reduced.bt"))
     assert best.root.op == "sel" and reduced.root is not None
+    header = (out / "best.bt").read_text().splitlines()[:2]
+    assert "over 16 held-out runs" in header[0] and "EA fitness" in header[1]
     store = RunStore.open(out)
     try:
+        fresh = store.fresh()  # best fresh mean first
+        assert fresh and all(r["n"] == 16 for r in fresh)
+        assert max(r["mean"] for r in fresh) == fresh[0]["mean"]
+        assert strip_prefix(best.root) == parse(fresh[0]["tree"])  # best.bt is the fresh-best
         gens = store.generations()
         recorded = sorted((g["island"], g["generation"]) for g in gens)
         assert recorded == [(i, g) for i in (0, 1) for g in (0, 1, 2)]
@@ -53,7 +61,7 @@ def test_resume_reproduces_the_uninterrupted_run(tmp_path):
     whole, part = tmp_path / "whole", tmp_path / "part"
     assert evolve(*TINY, "--generations", "4", "--out", str(whole), "--quiet") == 0
     assert evolve(*TINY, "--generations", "2", "--out", str(part), "--quiet") == 0
-    assert evolve("--resume", str(part), "--generations", "4", "--quiet") == 0
+    assert evolve("--resume", str(part), "--generations", "4", "--quiet", "--fresh", "16") == 0
     a, b = checkpoint(whole), checkpoint(part)
     assert a["generation"] == b["generation"] == 4
     assert a["islands"] == b["islands"]  # populations, statistics, heritage, RNG states

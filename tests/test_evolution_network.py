@@ -74,7 +74,7 @@ def test_two_btc_evolve_processes_exchange_migrants(tmp_path):
     ports = [free_port(), free_port()]
     gens = 8
     settings = ["evolve", "--islands", "1", "--pop", "16", "--robots", "2", "--seconds", "3",
-                "--no-real-swarm", "--seed", "3", "--quiet"]
+                "--no-real-swarm", "--seed", "3", "--quiet", "--fresh", "0"]
     common = [*settings, "--generations", str(gens), "--pace", "0.5"]
     # Warm the compile caches first (one generation, no network), so that neither process spends
     # its peer's whole run compiling the simulator: a subscriber that connects late hears nothing.
@@ -116,14 +116,16 @@ def test_btc_evolve_with_btc_island_and_resume_reconnects(tmp_path):
     try:
         evolve = start(["evolve", "--islands", "2", "--pop", "8", "--generations", str(first),
                         "--seconds", "1", "--seed", "5", "--no-real-swarm", "--bind", f"tcp://127.0.0.1:{ev_port}",
-                        "--peer", f"127.0.0.1:{is_port}", "--pace", "0.2", "--out", str(ev_dir), "--quiet"],
+                        "--peer", f"127.0.0.1:{is_port}", "--pace", "0.2", "--out", str(ev_dir), "--quiet",
+                        "--fresh", "0"],
                        cheap=True)
         finish({"btc evolve": evolve})
         state = json.loads((ev_dir / "checkpoint.json").read_text())
         assert state["network"] == {"bind": f"tcp://127.0.0.1:{ev_port}",
                                     "peers": [f"127.0.0.1:{is_port}"], "pace": 0.2}
         # --resume reconnects with the saved --bind/--peer/--pace (none given here).
-        resumed = start(["evolve", "--resume", str(ev_dir), "--generations", str(total), "--quiet"],
+        resumed = start(["evolve", "--resume", str(ev_dir), "--generations", str(total), "--quiet",
+                         "--fresh", "0"],
                         cheap=True)
         finish({"resumed btc evolve": resumed})
         assert island.poll() is None, "btc island ended before the resumed run: nothing to hear"
@@ -158,7 +160,7 @@ def test_clashing_island_numbers_are_warned_about_and_echoes_are_not(tmp_path):
     ports = [free_port(), free_port(), free_port()]
     addresses = [f"127.0.0.1:{p}" for p in ports]
     common = ["evolve", "--islands", "1", "--pop", "8", "--generations", "12", "--seconds", "1",
-              "--no-real-swarm", "--pace", "0.2", "--quiet"]
+              "--no-real-swarm", "--pace", "0.2", "--quiet", "--fresh", "0"]
     procs = {f"clash {k}": start([*common, "--seed", str(k), "--bind", f"tcp://{addresses[k]}",
                                   "--peer", *addresses[:2], "--out", str(tmp_path / f"c{k}")], cheap=True)
              for k in range(2)}

@@ -3,9 +3,13 @@
 Runs ``--islands`` islands in this process (all their evaluations in one simulator launch
 per generation), prints one progress line per generation, records everything in a run
 store (``DIR/run.sqlite``; trajectory logs of the real swarm in ``DIR/logs/``), writes a
-checkpoint after every generation (``DIR/checkpoint.json``), and at the end
-``DIR/best.bt`` (the fittest tree, as the robot runs it) and ``DIR/best.reduced.bt`` (its
-reduction). Ctrl-C stops after the generation in progress (press twice to abandon it);
+checkpoint after every generation (``DIR/checkpoint.json``), and at the end evaluates the
+candidates afresh (``--fresh N`` held-out scenarios each, default 256, 0 to skip;
+``btlang.evolution.fresh``; recorded in the store) and writes ``DIR/best.bt`` (the best tree
+by that fresh fitness, as the robot runs it; the EA fittest with ``--fresh 0``) and
+``DIR/best.reduced.bt`` (its reduction). Every fitness printed is labelled "EA" (the EA's own
+figure) or "fresh". Ctrl-C stops after the generation in progress (press twice to abandon it)
+and still runs the fresh evaluation (Ctrl-C again skips it: best.bt is then the EA fittest);
 ``btc evolve --resume DIR`` continues exactly where the run stopped. Defaults are the
 paper's; see ``docs/evolution.md``. ``--model FILE`` changes the simulated robots, arena,
 controller and physics for the whole run (saved in the checkpoint and reused by ``--resume``).
@@ -61,6 +65,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "fast machine keeps hearing a slow one (default: no pacing; kept for --resume)")
     p.add_argument("--out", help="run directory (default runs/evolve-YYYYmmdd-HHMMSS)")
     p.add_argument("--resume", metavar="DIR", help="continue the run checkpointed in DIR")
+    p.add_argument("--fresh", type=int, default=256, metavar="N",
+                   help="at the end (also after Ctrl-C), evaluate the candidates (final elites and every "
+                        "generation's champions) on N held-out scenarios each and write the best by that "
+                        "fresh fitness as best.bt (default 256; 0: skip, best.bt is the EA fittest)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
 
 
@@ -118,10 +126,10 @@ def _progress_line(evo, summary) -> str:
     total = evo.config.total_generations
     bests = summary.best
     text = (f"gen {summary.generation + 1:>3}/{total}  t={summary.experiment_time:6.1f}s  "
-            f"EA fitness {summary.ea_fitness:+.3f}  best {max(bests):+.3f}  "
-            f"population mean {summary.population_mean:+.3f}  ")
+            f"EA fitness {summary.ea_fitness:+.3f}  EA best {max(bests):+.3f}  "
+            f"EA population mean {summary.population_mean:+.3f}  ")
     if len(bests) <= 4:
-        text += "islands " + " ".join(f"{b:+.3f}" for b in bests) + "  "
+        text += "EA by island " + " ".join(f"{b:+.3f}" for b in bests) + "  "
     text += f"{summary.sims_per_second:6.0f} sims/s  {summary.wall_seconds:5.1f}s"
     if evo.bridge is not None:
         text += f"  net in {summary.remote_in}"
@@ -131,19 +139,40 @@ def _progress_line(evo, summary) -> str:
 
 
 def _header(ind: Individual, what: str) -> str:
-    return (f"; {what}: individual {ind.id} ({ind.operator}), {ind.n_evals} evaluations, "
-            f"mean fitness {ind.mean:.4f}, 95% lower bound {ind.lcb95:.4f}\n")
+    return (f"; {what}: individual {ind.id} ({ind.operator}), EA fitness (mean of {ind.n_evals} EA "
+            f"evaluations) {ind.mean:.4f}, 95% lower bound {ind.lcb95:.4f}; no fresh evaluation\n")
 
 
-def write_results(evo, out: Path) -> tuple[Individual, Path, Path, str]:
-    """DIR/best.bt and DIR/best.reduced.bt; returns (best, paths, how it was reduced)."""
+def _fresh_header(r, what: str) -> str:
+    ea = "-" if r.ea_fitness is None else f"{r.ea_fitness:.4f}"
+    return (f"; {what}: individual {r.id} ({r.source}), best by fresh fitness: mean f_raw {r.mean:+.4f} "
+            f"± {r.ci95:.4f} (95%) over {r.n} held-out runs, seed {r.seed}, start {r.start}, "
+            f"{r.robots} robots x {r.seconds:g} s, {r.profile}\n"
+            f"; EA fitness (the EA's own figure, not the controller's fitness): {ea} "
+            f"over {r.ea_n_evals} EA evaluations\n")
+
+
+def write_results(evo, out: Path, fresh=None) -> tuple[Individual, Path, Path, str]:
+    """DIR/best.bt and DIR/best.reduced.bt; returns (EA fittest, paths, how it was reduced).
+    ``fresh``: the best ``FreshResult`` (btlang.evolution.fresh); its tree is written then,
+    else the EA's fittest (highest 95% lower bound)."""
     from btlang.ast import with_prefix
     from btlang.evolution.run import write_atomic
+    from btlang.parser import parse
 
     best = evo.fittest()
-    full = with_prefix(best.tree)
+    if fresh is not None:
+        full = with_prefix(parse(fresh.tree, f"<individual {fresh.id}>"))
+
+        def header(what: str) -> str:
+            return _fresh_header(fresh, what)
+    else:
+        full = with_prefix(best.tree)
+
+        def header(what: str) -> str:
+            return _header(best, what)
     best_path, reduced_path = out / "best.bt", out / "best.reduced.bt"
-    write_atomic(best_path, _header(best, "fittest") + tree_text_pretty(full) + "\n")
+    write_atomic(best_path, header("best") + tree_text_pretty(full) + "\n")
     how = "reduced by btlang.reducer"
     try:
         from btlang import reducer
@@ -156,7 +185,7 @@ def write_results(evo, out: Path) -> tuple[Individual, Path, Path, str]:
     else:
         result = reduce_fn(full)
         reduced = getattr(result, "tree", result)
-    write_atomic(reduced_path, _header(best, f"reduction ({how})") + tree_text_pretty(reduced) + "\n")
+    write_atomic(reduced_path, header(f"reduction ({how})") + tree_text_pretty(reduced) + "\n")
     return best, best_path, reduced_path, how
 
 
@@ -166,10 +195,10 @@ def tree_text_pretty(tree) -> str:
     return to_text(tree)
 
 
-def _summary(evo, best: Individual, out: Path, paths: tuple[Path, Path], how: str) -> str:
+def _summary(evo, best: Individual, out: Path, paths: tuple[Path, Path], how: str, fresh=None) -> str:
     from btlang.ast import node_count
 
-    lines = ["", "island  fittest id     evals  mean fitness  population mean"]
+    lines = ["", "island  EA fittest id  evals    EA fitness  population mean"]
     last = evo.history[-1] if evo.history else None
     for k, isl in enumerate(evo.islands):
         b = isl.evaluated_best
@@ -181,18 +210,52 @@ def _summary(evo, best: Individual, out: Path, paths: tuple[Path, Path], how: st
     if evo.segments:
         lines.append("real swarm (f_real per segment, as the paper's Table 2): "
                      + "  ".join(f"{s.segment}: {s.f_real:+.3f}" for s in evo.segments))
-    lines.append(f"fittest: individual {best.id}, mean {best.mean:+.3f} over {best.n_evals} evaluations, "
-                 f"{node_count(best.tree)} evolved nodes")
+    lines.append(f"EA fittest: individual {best.id}, EA fitness {best.mean:+.3f} over {best.n_evals} "
+                 f"EA evaluations, {node_count(best.tree)} evolved nodes")
+    if fresh is not None:
+        ea = "-" if fresh.ea_fitness is None else f"{fresh.ea_fitness:+.3f}"
+        lines.append(f"best by fresh fitness: individual {fresh.id} ({fresh.source}): "
+                     f"{fresh.describe()}; EA fitness {ea}")
+    else:
+        lines.append("fresh fitness: not evaluated (best.bt is the EA fittest; btc runs best "
+                     f"{out} --fresh 256 evaluates it)")
     lines.append(f"best tree:    {paths[0]}")
     lines.append(f"reduced tree: {paths[1]} ({how})")
     lines.append(f"run store:    {out / 'run.sqlite'}  (btc runs show {out})")
     lines.append(f"resume with:  btc evolve --resume {out}")
+    lines.append("(EA fitness: the EA's own figure, f_evo over the few noisy evaluations it selected on; "
+                 "fresh fitness: mean f_raw over held-out scenarios, the controller's fitness)")
     return "\n".join(lines)
+
+
+def _fresh(out: Path, n: int, quiet: bool):
+    """The fresh evaluation of the run in ``out`` (recorded in its store), or None when
+    ``n`` is 0 or it is abandoned with Ctrl-C (then best.bt is the EA fittest)."""
+    from btlang.evolution.fresh import fresh_evaluate
+    from btlang.evolution.store import RunStore
+
+    if n <= 0:
+        return None
+    store = RunStore.open(out)
+    try:
+        if not quiet:
+            print(f"btc evolve: fresh fitness of the candidates over {n} held-out runs each "
+                  "(Ctrl-C skips) ...", flush=True)
+        results = fresh_evaluate(store, n=n)
+    except KeyboardInterrupt:
+        print("btc evolve: fresh evaluation abandoned; best.bt is the EA fittest", file=sys.stderr)
+        return None
+    finally:
+        store.close(None)
+    return results[0] if results else None
 
 
 def run(args: argparse.Namespace) -> int:
     from btlang.evolution.run import CHECKPOINT, Evolution, saved_network
     from btlang.evolution.store import RunStore
+
+    if args.fresh < 0:
+        raise UsageError("--fresh must be 0 (skip) or a number of held-out scenarios")
 
     if args.resume:
         if args.out and Path(args.out) != Path(args.resume):
@@ -285,9 +348,10 @@ def run(args: argparse.Namespace) -> int:
         signal.signal(signal.SIGINT, previous)
         evo.close()
         store.close(status)
-    best, best_path, reduced_path, how = write_results(evo, out)
+    fresh = _fresh(out, args.fresh, args.quiet)
+    best, best_path, reduced_path, how = write_results(evo, out, fresh)
     if not args.quiet:
-        print(_summary(evo, best, out, (best_path, reduced_path), how))
+        print(_summary(evo, best, out, (best_path, reduced_path), how, fresh))
         wall = time.perf_counter() - start
         print(f"btc evolve: at generation {evo.generation} after {wall:.1f}s wall time")
     if status == "interrupted":

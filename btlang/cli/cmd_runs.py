@@ -47,6 +47,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--island", type=int, help="this island's fittest (default: the fittest island)")
     p.add_argument("--generation", type=int, help="at this generation (default: each island's last)")
     p.add_argument("--full", action="store_true", help="with the fixed prefix (sel avoiding ...)")
+    p.add_argument("--fresh", type=int, metavar="N",
+                   help="evaluate the run's candidates (final elites, every generation's champions) on N "
+                        "held-out scenarios each now, record it in the store, and print the best by fresh "
+                        "fitness (without --fresh: the stored fresh evaluation, if any)")
+    p.add_argument("--start", choices=("random", "left"), default="random",
+                   help="with --fresh: the robots' start distribution (default random)")
+    p.add_argument("--json", action="store_true",
+                   help='print {"id", "tree", "ea_fitness", "fresh": {"mean", "std", "ci95", "n", "seed", '
+                        '"start"} or null}')
     p = sub.add_parser("export", help="write a run's history as CSV")
     p.add_argument("run", metavar="RUN")
     p.add_argument("--csv", action="store_true", required=True, help="CSV output (the only format)")
@@ -160,23 +169,50 @@ def _indent(text: str) -> str:
 
 def cmd_best(args: argparse.Namespace) -> int:
     from btlang.ast import with_prefix
+    from btlang.evolution import fresh as fr
     from btlang.parser import parse, to_text
 
+    if args.fresh is not None and args.fresh < 1:
+        raise UsageError("--fresh N needs N >= 1 held-out scenarios")
+    if args.fresh is not None and (args.island is not None or args.generation is not None):
+        raise UsageError("--fresh evaluates the whole run's candidates; drop --island/--generation")
     stores = open_stores(args.run)
+    results: list[fr.FreshResult] = []
     try:
         found = [b for s in stores if (b := s.best(args.island, args.generation)) is not None]
+        if args.island is None and args.generation is None:
+            for s in stores:
+                if args.fresh is not None:
+                    results += fr.fresh_evaluate(s, n=args.fresh, start=args.start)
+                else:
+                    results += fr.stored(s)
     finally:
         _close(stores)
     if not found:
         where = "" if args.island is None else f" on island {args.island}"
         where += "" if args.generation is None else f" at generation {args.generation}"
         raise BtlangError(f"{args.run}: no recorded generation{where}")
-    best = max(found, key=lambda b: -float("inf") if b["best_fitness"] is None else b["best_fitness"])
-    tree = parse(best["tree"], f"{args.run}#{best['id']}")
-    print(f"; best of {args.run}: island {best['island']} generation {best['generation']} "
-          f"id {best['id']} fitness {_fmt(best['best_fitness'])} (mean {_fmt(best['mean'])}, "
-          f"{_fmt(best['n_evals'])} evaluations), operator {best['operator']}")
-    print(to_text(with_prefix(tree) if args.full else tree))
+    best_fresh = fr.ranked(results)[0] if results else None
+    if best_fresh is not None:
+        tree = parse(best_fresh.tree, f"{args.run}#{best_fresh.id}")
+        ident, ea = best_fresh.id, best_fresh.ea_fitness
+        comment = (f"; best of {args.run} by fresh fitness: id {ident} ({best_fresh.source}), "
+                   f"{best_fresh.describe()}; {best_fresh.describe_ea()}")
+    else:
+        best = max(found, key=lambda b: -float("inf") if b["best_fitness"] is None else b["best_fitness"])
+        tree = parse(best["tree"], f"{args.run}#{best['id']}")
+        ident, ea = best["id"], best["best_fitness"]
+        comment = (f"; best of {args.run}: island {best['island']} generation {best['generation']} "
+                   f"id {best['id']} EA fitness {_fmt(best['best_fitness'])} (mean of "
+                   f"{_fmt(best['n_evals'])} EA evaluations), operator {best['operator']}; no fresh "
+                   f"evaluation (btc runs best {args.run} --fresh 256)")
+    text = to_text(with_prefix(tree) if args.full else tree)
+    if args.json:
+        print(json.dumps({"id": ident, "tree": text, "ea_fitness": ea,
+                          "fresh": best_fresh.fresh_json() if best_fresh is not None else None}))
+        return 0
+    print(comment)
+    print(text)
     return 0
 
 

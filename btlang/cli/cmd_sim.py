@@ -4,7 +4,9 @@ The tree in FILE runs on every robot exactly as written: evolved trees are
 stored with their ``(sel avoiding ...)`` prefix, and a hand-written tree that
 should avoid collisions must include it. Prints the mean and standard deviation
 of f_raw over K simulations (scenario ids 0..K-1); ``--json`` prints
-``{"fitness_mean", "fitness_std", "fitness": [...], ...}``; ``--log PATH``
+``{"fitness_mean", "fitness_std", "fitness_median", "fitness_ci95", "fitness": [...], ...}``
+(``fitness_std``: population std, ddof 0; ``fitness_ci95``: the 95% half-width of the mean,
+t975(K-1)·s/sqrt(K) with the sample std s, ``btlang.stats``; null for one sim); ``--log PATH``
 writes the trajectory log (.npz) of the first simulation. ``--model FILE`` overrides the
 robot, arena, controller and physics numbers (``runtime.config.load_model``).
 """
@@ -13,11 +15,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 
 import numpy as np
 
 from btlang.cli.cmd_check import load_program
 from btlang.errors import BtlangError, UsageError
+from btlang.stats import mean_ci95
 from runtime.config import PROFILES, SimConfig, load_model, randomised
 
 
@@ -39,6 +43,10 @@ def _positive_float(text: str) -> float:
     if not v > 0:
         raise argparse.ArgumentTypeError(f"expected a positive number, got {text}")
     return v
+
+
+def _fmt_ci(ci95: float) -> str:
+    return f"{ci95:.4f}" if math.isfinite(ci95) else "- (one sim)"
 
 
 MODEL_WHAT = "robot, arena, controller and physics numbers (docs/runtime.md)"
@@ -110,10 +118,13 @@ def run(args: argparse.Namespace) -> int:
         model=model,
     )
     fitness = [float(x) for x in res.f_raw]
+    ci95 = mean_ci95(fitness)[2]
     out = {
         "file": args.file,
         "fitness_mean": float(np.mean(fitness)),
         "fitness_std": float(np.std(fitness)),
+        "fitness_median": float(np.median(fitness)),
+        "fitness_ci95": ci95 if math.isfinite(ci95) else None,
         "fitness": fitness,
         "sum_dx": [float(x) for x in res.sum_dx],
         "robots": args.robots,
@@ -148,7 +159,8 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(out))
     else:
         print(
-            f"{args.file}: fitness {out['fitness_mean']:.4f} +- {out['fitness_std']:.4f} "
+            f"{args.file}: fitness {out['fitness_mean']:.4f} +- {out['fitness_std']:.4f} (std), "
+            f"95% interval of the mean +- {_fmt_ci(ci95)}, median {out['fitness_median']:.4f}, "
             f"over {args.sims} sims ({args.robots} robots, {args.seconds:g} s, "
             f"{args.profile}, {args.backend}{', model ' + args.model if args.model else ''}"
             f"{', randomised' if args.randomise else ''})"

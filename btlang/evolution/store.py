@@ -30,7 +30,7 @@ from btlang.errors import BtlangError
 
 DB_NAME = "run.sqlite"
 LOGS_DIR = "logs"
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # 2: + fresh_evaluations (a version-1 store is migrated on open)
 REMOTE_OPERATOR = "remote"  # an individual known here only as a migrant heard from another island
 BUSY_TIMEOUT_MS = 10_000  # readers (btc runs) may overlap a writer
 
@@ -106,7 +106,35 @@ CREATE TABLE checkpoints (
     state BLOB NOT NULL,
     PRIMARY KEY (island, generation)
 );
+""" + "\n"
+
+# Schema version 2: the fresh (held-out) evaluations of candidates (btlang.evolution.fresh).
+# One call of record_fresh is one `evaluation` (a batch number), written in one transaction.
+FRESH_SCHEMA = """
+CREATE TABLE fresh_evaluations (
+    evaluation INTEGER NOT NULL,
+    individual_id INTEGER NOT NULL,
+    tree TEXT NOT NULL,
+    source TEXT NOT NULL,
+    ea_fitness REAL,
+    ea_n_evals INTEGER,
+    n INTEGER NOT NULL,
+    mean REAL,
+    std REAL,
+    ci95 REAL,
+    seed INTEGER NOT NULL,
+    start TEXT NOT NULL,
+    robots INTEGER NOT NULL,
+    seconds REAL NOT NULL,
+    profile TEXT NOT NULL,
+    recorded TEXT NOT NULL,
+    PRIMARY KEY (evaluation, individual_id)
+);
 """
+SCHEMA += FRESH_SCHEMA
+# How a store of an older version is brought up to SCHEMA_VERSION: from version v, run
+# MIGRATIONS[v] (one transaction with the version update), then v + 1, ...
+MIGRATIONS = {1: FRESH_SCHEMA}
 
 # An individual of a recorded population is inserted once; if a migrant placeholder
 # ("remote") came first (the source island records after the island it migrated to), the
@@ -254,11 +282,39 @@ class RunStore:
             row = conn.execute("SELECT version FROM schema_version").fetchone()
         except sqlite3.DatabaseError as e:
             raise StoreError(f"{path}: not a readable run store: {e}") from None
-        if row is None or row[0] != SCHEMA_VERSION:
+        found = None if row is None else row[0]
+        if found in MIGRATIONS:
+            try:
+                cls._migrate(conn, found)
+            except sqlite3.DatabaseError as e:
+                conn.close()
+                raise StoreError(f"{path}: cannot migrate schema version {found}: {e}") from None
+        elif found != SCHEMA_VERSION:
             conn.close()
-            found = None if row is None else row[0]
             raise StoreError(f"{path}: schema version {found}, this btlang reads {SCHEMA_VERSION}")
         return cls(path.parent, conn)
+
+    @staticmethod
+    def _migrate(conn: sqlite3.Connection, version: int) -> None:
+        """Bring a store of an older schema version up to SCHEMA_VERSION, one version per
+        transaction (a concurrent opener that migrated first is noticed and skipped)."""
+        while version != SCHEMA_VERSION:
+            conn.execute("BEGIN IMMEDIATE")
+            try:
+                now = conn.execute("SELECT version FROM schema_version").fetchone()[0]
+                if now == version:
+                    # statement by statement: executescript would COMMIT first
+                    for statement in MIGRATIONS[version].split(";"):
+                        if statement.strip():
+                            conn.execute(statement)
+                    conn.execute("UPDATE schema_version SET version = ?", (version + 1,))
+                conn.execute("COMMIT")
+            except BaseException:
+                conn.execute("ROLLBACK")
+                raise
+            version = version + 1 if now == version else int(now)
+            if version not in MIGRATIONS and version != SCHEMA_VERSION:
+                raise sqlite3.DatabaseError(f"unknown schema version {version}")
 
     def close(self, status: str | None = "finished") -> None:
         """Close the store; ``status`` (default "finished") is written to the run first.
@@ -408,6 +464,41 @@ class RunStore:
                 (int(segment), float(t_start), float(t_end), _real(f_real), trees, rel),
             )
 
+    FRESH_COLUMNS = ("individual_id", "tree", "source", "ea_fitness", "ea_n_evals", "n", "mean", "std",
+                     "ci95", "seed", "start", "robots", "seconds", "profile")
+
+    def record_fresh(self, rows: Iterable[dict[str, Any]]) -> int:
+        """Record one fresh evaluation (``btlang.evolution.fresh``): one row per candidate with
+        the keys of ``FRESH_COLUMNS``, in ONE transaction; returns its ``evaluation`` number
+        (1, 2, ... per store; the newest is what ``fresh()`` returns)."""
+        now = _now()
+        with self._transaction() as c:
+            number = c.execute("SELECT COALESCE(MAX(evaluation), 0) + 1 FROM fresh_evaluations").fetchone()[0]
+            values = []
+            for r in rows:
+                values.append((
+                    number, int(r["individual_id"]), str(r["tree"]), str(r["source"]),
+                    _real(r.get("ea_fitness")),
+                    None if r.get("ea_n_evals") is None else int(r["ea_n_evals"]), int(r["n"]),
+                    _real(r["mean"]), _real(r["std"]), _real(r["ci95"]), int(r["seed"]), str(r["start"]),
+                    int(r["robots"]), float(r["seconds"]), str(r["profile"]), now))
+            c.executemany(
+                "INSERT INTO fresh_evaluations (evaluation, " + ", ".join(self.FRESH_COLUMNS) + ", recorded) "
+                "VALUES (" + ", ".join("?" * (len(self.FRESH_COLUMNS) + 2)) + ")", values)
+            c.execute("UPDATE runs SET updated = ? WHERE id = 1", (now,))
+        return int(number)
+
+    def fresh(self, evaluation: int | None = None) -> list[dict[str, Any]]:
+        """The rows of one fresh evaluation (default: the newest), best fresh mean first
+        (ties: the order they were recorded in); [] if the run has none."""
+        if evaluation is None:
+            evaluation = self._rows("SELECT MAX(evaluation) FROM fresh_evaluations")[0][0]
+            if evaluation is None:
+                return []
+        rows = self._rows("SELECT * FROM fresh_evaluations WHERE evaluation = ? "
+                          "ORDER BY mean IS NULL, mean DESC, rowid", (int(evaluation),))
+        return [dict(r) for r in rows]
+
     # ---- reading -------------------------------------------------------------------------
 
     def _rows(self, sql: str, params: tuple = ()) -> list[sqlite3.Row]:
@@ -418,7 +509,8 @@ class RunStore:
         run = self._rows("SELECT * FROM runs WHERE id = 1")[0]
         counts = {
             name: self._rows(f"SELECT COUNT(*) FROM {name}")[0][0]
-            for name in ("islands", "generations", "individuals", "migrations", "segments")
+            for name in ("islands", "generations", "individuals", "migrations", "segments",
+                         "fresh_evaluations")
         }
         return {
             "directory": str(self.directory),
@@ -519,6 +611,16 @@ class RunStore:
             tuple(params),
         )
         return dict(rows[0], parents=json.loads(rows[0]["parents"])) if rows else None
+
+    def champions(self) -> list[dict[str, Any]]:
+        """Every island's recorded best (``best_id``) at every generation, in generation then
+        island order: island, generation, id, best_fitness, n_evals (of that generation), tree."""
+        rows = self._rows(
+            "SELECT g.island, g.generation, g.best_id AS id, g.best_fitness, p.n_evals, i.tree "
+            "FROM generations g JOIN individuals i ON i.id = g.best_id "
+            "LEFT JOIN population p ON p.island = g.island AND p.generation = g.generation "
+            "AND p.individual_id = g.best_id ORDER BY g.generation, g.island")
+        return [dict(r) for r in rows]
 
     def history(self) -> Iterator[dict[str, Any]]:
         """Every population entry joined with its individual, in island/generation/slot order.
