@@ -4,9 +4,24 @@ The reference interpreter computes in numpy float32 scalars, and the Taichi
 backends in ``ti.f32`` with ``fast_math=False``; both are IEEE-754 single
 precision, so sums, products, quotients and square roots agree bit for bit. The
 only transcendental a tree needs at run time is an angle, so btlang defines its
-own ``atan2`` as a fixed polynomial built from those operations (max error about
-1e-6 rad) instead of calling two different libms. Angles given as constants
-(``movcv``, ``rotav``) are turned into float32 cos/sin on the host, once.
+own ``atan2`` as a fixed polynomial built from those operations instead of
+calling two different libms. Angles given as constants (``movcv``, ``rotav``) are
+turned into float32 cos/sin on the host, once.
+
+Error bounds against exact math (measured over dense sweeps; checked by
+tests/test_f32math.py):
+
+- ``atan2``: below 2e-6 rad absolute for any finite float32 inputs (measured
+  1.96e-6: the polynomial's own error plus float32 rounding).
+- ``angle_deg``: below 1.2e-4 degrees (the ``atan2`` error times 180/pi, plus
+  rounding).
+- ``norm``: relative error below 2 float32 ulps (2**-23; measured 1.84 ulps) while
+  the larger square is a normal float32 (hypot >= 1e-18) and no square overflows
+  (components below 1.8e19); registers saturate at ``REG_LIMIT``, well inside.
+- ``cos_sin_deg``: each of cos and sin within 2**-25 absolute of the exact value
+  (half a float32 ulp just below 1: correct rounding to float32); multiples of 90
+  degrees exact.
+- ``sat`` and ``clamp``: exact (they only compare).
 
 Every function here has a Taichi twin in ``btlang.codegen.taichi_lib``.
 """

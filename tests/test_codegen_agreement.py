@@ -35,9 +35,12 @@ def assert_agree(cases, seed, backend):
     hists = [h for _, h in cases]
     sims = [1000 + 7 * e for e in range(len(cases))]
     got = run_histories(tree_list, hists, seed=seed, sims=sims, backend=backend)
+    assert len(got) == len(cases), f"{backend} gave {len(got)} examples of {len(cases)}"
     for e, (tree, hist) in enumerate(cases):
         want = reference(tree, hist, seed, sims[e])
-        for t, (w, g) in enumerate(zip(want, got[e], strict=False)):
+        assert len(want) == len(hist) > 0, f"example {e}: reference gave {len(want)} ticks"
+        assert len(got[e]) == len(want), f"example {e}: {backend} gave {len(got[e])} ticks of {len(want)}"
+        for t, (w, g) in enumerate(zip(want, got[e], strict=True)):
             where = f"example {e} tick {t} tree {tree!r}"
             assert w.status == g.status, where
             assert w.acting == g.acting, where

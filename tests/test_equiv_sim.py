@@ -3,13 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from btlang.cli.cmd_coverage import never_ticked, report
 from btlang.cli.main import main
 from btlang.parser import parse
-
-api = pytest.importorskip("runtime.api")
+from runtime import api
 
 TREE = ("(sel avoiding (seq (invert (invert bfront)) (movv vscr vblue) (movcv vgoal 1 0)) "
         "(seqm (prob 0.3 :key 1) (sel failure (movcv vgoal 1 60)) (repeat 3 (rotav vgoal vattr 0))))")

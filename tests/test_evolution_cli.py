@@ -5,14 +5,10 @@ from __future__ import annotations
 
 import json
 
-import pytest
-
-pytest.importorskip("runtime.simulator", reason="the simulator (runtime issue) is not built yet")
-
-from btlang.ast import strip_prefix  # noqa: E402
-from btlang.cli.main import main  # noqa: E402
-from btlang.evolution.store import RunStore  # noqa: E402
-from btlang.parser import parse, parse_file  # noqa: E402
+from btlang.ast import strip_prefix
+from btlang.cli.main import main
+from btlang.evolution.store import RunStore
+from btlang.parser import parse, parse_file
 
 TINY = ["--islands", "2", "--pop", "16", "--seconds", "10", "--robots", "4", "--seed", "5",
         "--swap-every", "10", "--fresh", "16"]

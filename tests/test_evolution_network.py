@@ -9,14 +9,12 @@ is the networking, including a ``--resume`` that reconnects with the saved setti
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-import pytest
 from netutil import cheap_evaluator, free_port, stop_processes
 
 from btlang.evolution.individual import ID_STRIDE
@@ -68,8 +66,6 @@ def assert_arrivals_match(store: RunStore, source: RunStore, to_island: int, fro
         assert sent["tree"] == store.individual(m["individual_id"])["tree"]
 
 
-@pytest.mark.skipif(importlib.util.find_spec("runtime.simulator") is None,
-                    reason="the swarm simulator (runtime.simulator) is not built yet")
 def test_two_btc_evolve_processes_exchange_migrants(tmp_path):
     ports = [free_port(), free_port()]
     gens = 8

@@ -176,7 +176,6 @@ def test_mean_ci95_against_numpy():
 
 
 def test_btc_sim_json_median_and_ci95(capsys):
-    pytest.importorskip("runtime.simulator")
     assert main(["sim", "examples/pusher.bt", "--sims", "4", "--robots", "2", "--seconds", "3",
                  "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
@@ -188,7 +187,6 @@ def test_btc_sim_json_median_and_ci95(capsys):
 
 
 def test_ctrl_c_then_resume_with_fresh_evaluation(tmp_path, monkeypatch, capsys):
-    pytest.importorskip("runtime.simulator")
     calls = {"n": 0}
 
     class StopAfterOne:

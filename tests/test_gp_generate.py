@@ -64,8 +64,11 @@ def test_population_covers_the_node_table_and_ranges():
     big = POP + ramped_half_and_half(np.random.default_rng(7), 512)
     seen_ops = {n.op for t in big for n in iter_preorder(t)}
     assert seen_ops == set(NODES), "every node kind, `avoiding` included, is generated"
-    widths = {n.op: len(n.children) for t in big for n in iter_preorder(t) if n.kind.variadic}
-    assert all(2 <= w <= 3 for w in widths.values())
+    composites = [n for t in big for n in iter_preorder(t) if n.kind.variadic]
+    assert len(composites) > 1000  # every composite node, not one per kind
+    bad = [(n.op, len(n.children)) for n in composites if not 2 <= len(n.children) <= 3]
+    assert bad == [], f"{len(bad)} composite nodes with a child count outside 2..3: {bad[:5]}"
+    assert {len(n.children) for n in composites} == {2, 3}
     for t in big:
         for n in iter_preorder(t):
             sig = [c for c in n.kind.signature if c not in ("C", "C+")]

@@ -10,7 +10,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from btlang.config import DEFAULT_CONTROLLER, ControllerConfig
-from btlang.f32math import atan2
 from btlang.interpreter import motor_law
 
 f32 = np.float32
@@ -57,18 +56,23 @@ def test_goal_eps_and_vmax_come_from_the_config():
     assert law(0.2, 0, cfg) == (f32(0.5), f32(0.5))
 
 
+# btlang.f32math documents atan2's error as below 2e-6 rad; through turn = 2*phi/pi that moves a
+# wheel by at most 0.13 * 2/pi * 2e-6 = 1.7e-7, plus a few float32 roundings of values below 1.
+WHEEL_TOL = float(VMAX) * (2 / math.pi) * 2e-6 + 4 * 2.0**-24
+
+
 @settings(max_examples=300, deadline=None)
 @given(st.floats(-180, 180))
 def test_wheels_follow_the_law_at_any_angle(deg: float):
     r = math.radians(deg)
     x, y = f32(math.cos(r)), f32(math.sin(r))
     left, right = motor_law((x, y))
-    phi = float(atan2(y, x))
+    phi = math.atan2(float(y), float(x))  # an oracle independent of btlang's polynomial atan2
     forward = max(0.0, float(x) / math.hypot(float(x), float(y)))
     turn = min(max(2 * phi / math.pi, -1.0), 1.0)
     clamp = lambda v: min(max(v, -1.0), 1.0)  # noqa: E731
-    assert abs(float(left) - 0.13 * clamp(forward - turn)) < 1e-6
-    assert abs(float(right) - 0.13 * clamp(forward + turn)) < 1e-6
+    assert abs(float(left) - 0.13 * clamp(forward - turn)) < WHEEL_TOL
+    assert abs(float(right) - 0.13 * clamp(forward + turn)) < WHEEL_TOL
     assert -VMAX <= left <= VMAX and -VMAX <= right <= VMAX
     if abs(deg) < 90:
         assert left + right > 0  # drives forward while turning toward the goal

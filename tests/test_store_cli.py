@@ -53,7 +53,12 @@ def test_list_and_show(tmp_path, capsys):
     assert "seed 11" in out and "pop = 4" in out and "island 1 (host1): 3 generations" in out
     assert "real-swarm segments" in out and "0.1250" in out
     rows = [line.split() for line in out.splitlines() if line.strip().startswith("2 ")]
-    assert rows and rows[0][:3] == ["2", rows[0][1], "0.0200"]
+    assert len(rows) == 2  # generation 2 of island 0, then of island 1
+    for k, row in enumerate(rows):  # the fixture's fitnesses, 0.1*k + 0.01*g - 0.05*i, at g = 2
+        fitnesses = [0.1 * k + 0.01 * 2 - 0.05 * i for i in range(4)]
+        mean, best = sum(fitnesses) / len(fitnesses), max(fitnesses)
+        assert row[:3] == ["2", f"{mean:.4f}", f"{best:.4f}"], row
+    assert rows[0][1] == "-0.0550" and rows[1][1] == "0.0450"
     rc, out, _ = btc(capsys, "show", str(tmp_path / "runs" / "r1"), "--island", "0", "--last", "1")
     assert "island 1" not in out and out.count("\n    2 ") == 1
 

@@ -58,8 +58,7 @@ def writer(run_dir: str, mode: str, marker: str) -> None:
             pop = StallingPopulation(pop, Path(marker))
         store.record_generation(0, generation, pop, pop[0].id, [], {"wall_time": 0.0}, checkpoint=b"x")
         generation += 1
-        if mode == "stall":
-            Path(marker + f".{generation}").write_text("")
+        Path(marker + f".{generation}").write_text("")  # generations 0..generation-1 are committed
 
 
 def spawn(run_dir: Path, mode: str, marker: Path) -> subprocess.Popen:
@@ -114,16 +113,26 @@ def test_kill_inside_a_generation_transaction(tmp_path):
     assert assert_whole(tmp_path / "run") == 4
 
 
+def committed(marker: Path) -> int:
+    """How many generations the writer has reported committed (its markers marker.1, .2, ...)."""
+    n = 0
+    while Path(f"{marker}.{n + 1}").exists():
+        n += 1
+    return n
+
+
 def test_kill_at_arbitrary_moments(tmp_path):
     rng = np.random.default_rng(0)
     for attempt in range(3):
         run = tmp_path / f"run{attempt}"
-        marker = tmp_path / f"unused{attempt}"
+        marker = tmp_path / f"committed{attempt}"
         proc = spawn(run, "fast", marker)
-        wait_for(run / "run.sqlite", proc)
-        time.sleep(0.2 + float(rng.uniform(0.0, 0.4)))
+        wait_for(Path(f"{marker}.1"), proc)  # at least generation 0 is committed
+        time.sleep(float(rng.uniform(0.0, 0.4)))
+        before = committed(marker)
         kill(proc)
-        assert assert_whole(run) >= 0
+        assert before > 0
+        assert assert_whole(run) >= before  # every generation committed before the kill survives
 
 
 if __name__ == "__main__":

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import pytest
@@ -42,12 +43,39 @@ def test_migrant_of_individual_and_nan():
     assert math.isnan(back.mean) and math.isnan(back.var)
 
 
-@pytest.mark.parametrize("bad", ["", "[]", "{}", '{"kind": "other"}', b"\xff\xfe",
-                                 '{"kind": "btlang.migrant", "v": 2}',
+@pytest.mark.parametrize("bad", ["", "[]", "{}", b"\xff\xfe",
                                  '{"kind": "btlang.migrant", "v": 1, "id": 3}'])
 def test_malformed_messages_are_transport_errors(bad):
     with pytest.raises(TransportError, match="malformed migrant"):
         Migrant.from_json(bad)
+
+
+def complete_message(**changes) -> str:
+    """A valid migrant message with ``changes`` applied (a value of None drops the field):
+    malformed in that one field only, so only the check of that field can reject it."""
+    body = json.loads(migrant(1, 4, generation=3).to_json(sender="abc"))
+    for name, value in changes.items():
+        if value is None:
+            body.pop(name)
+        else:
+            body[name] = value
+    return json.dumps(body)
+
+
+def test_complete_message_is_accepted():
+    assert Migrant.from_json(complete_message()) == migrant(1, 4, generation=3)
+
+
+@pytest.mark.parametrize("changes, reason", [
+    ({"kind": "other"}, "not a btlang migrant"),
+    ({"kind": None}, "not a btlang migrant"),
+    ({"v": 2}, "message version 2, expected 1"),
+    ({"v": 0}, "message version 0, expected 1"),
+    ({"v": None}, "message version None, expected 1"),
+])
+def test_wrong_kind_or_version_is_rejected(changes, reason):
+    with pytest.raises(TransportError, match=f"malformed migrant message: {reason}"):
+        Migrant.from_json(complete_message(**changes))
 
 
 def test_hub_delivers_to_every_other_island_in_publish_order():

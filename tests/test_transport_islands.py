@@ -5,12 +5,11 @@ The islands run the real CLI (``btlang.cli.main``), real genetic operators, real
 transports and stores. Only the fitness function is replaced by a cheap deterministic
 one (a function of tree size and scenario id) so that the test does not depend on the
 swarm simulator's compile time; the thing under test is the distribution, not fitness.
-The last test runs the real simulator and is skipped while it is not available.
+The last test runs the real simulator.
 """
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 import signal
@@ -19,7 +18,6 @@ import sys
 import time
 from pathlib import Path
 
-import pytest
 from netutil import cheap_evaluator, free_port, stop_processes
 
 from btlang.evolution.store import RunStore
@@ -167,8 +165,6 @@ def test_island_cli_errors(tmp_path, capsys):
     assert not (tmp_path / "island-0").exists()  # a failed start leaves nothing behind
 
 
-@pytest.mark.skipif(importlib.util.find_spec("runtime.simulator") is None,
-                    reason="the swarm simulator (runtime.simulator) is not built yet")
 def test_btc_island_with_the_simulator(tmp_path):
     ports = [free_port(), free_port()]
     out = tmp_path / "net"
