@@ -72,6 +72,8 @@ def test_complete_message_is_accepted():
     ({"v": 2}, "message version 2, expected 1"),
     ({"v": 0}, "message version 0, expected 1"),
     ({"v": None}, "message version None, expected 1"),
+    ({"v": True}, "message version True, expected 1"),  # JSON true equals 1 in Python
+    ({"v": 1.0}, "message version 1.0, expected 1"),
 ])
 def test_wrong_kind_or_version_is_rejected(changes, reason):
     with pytest.raises(TransportError, match=f"malformed migrant message: {reason}"):

@@ -65,7 +65,7 @@ class Migrant:
             body = json.loads(text)
             if not isinstance(body, dict) or body.get("kind") != MESSAGE_KIND:
                 raise ValueError("not a btlang migrant")
-            if body.get("v") != MESSAGE_VERSION:
+            if type(body.get("v")) is not int or body["v"] != MESSAGE_VERSION:  # true == 1 in Python
                 raise ValueError(f"message version {body.get('v')}, expected {MESSAGE_VERSION}")
 
             def real(x: Any) -> float:
