@@ -35,6 +35,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from btlang.parser import parse, parse_program  # noqa: E402
+from btlang.stats import mean_ci95  # noqa: E402
 from runtime import api  # noqa: E402
 from runtime.config import SimConfig, load_model  # noqa: E402
 
@@ -62,8 +63,8 @@ def measure(tree, robots: int, runs: int, profile: str, model: dict | None) -> d
     res = api.simulate(tree, robots=robots, seconds=60, sims=runs, seed=CALIBRATION_SEED,
                        profile=profile, model=model)
     f = np.asarray(res.f_raw, np.float64)
-    half = float(stats.t.ppf(0.975, len(f) - 1) * f.std(ddof=1) / np.sqrt(len(f)))
-    return {"mean": float(f.mean()), "std": float(f.std(ddof=1)), "ci95": half, "n": len(f),
+    mean, std, half = mean_ci95(f)
+    return {"mean": mean, "std": std, "ci95": half, "n": len(f),
             "median": float(np.median(f)), "wall_s": time.perf_counter() - t0, "values": f.tolist()}
 
 

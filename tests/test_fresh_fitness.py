@@ -16,6 +16,7 @@ from btlang.cli import cmd_evolve
 from btlang.cli.main import main
 from btlang.evolution import fresh as fr
 from btlang.evolution.config import EAConfig
+from btlang.evolution.individual import lower_confidence
 from btlang.evolution.run import Evolution
 from btlang.evolution.store import SCHEMA_VERSION, RunStore, StoreError
 from btlang.parser import parse, parse_file
@@ -93,7 +94,7 @@ def test_candidates_are_champions_and_final_elites_deduplicated(tmp_path):
     assert champion_trees <= set(trees)
     for island in store.island_ids():
         pop = [r for r in store.population(island) if r["n_evals"]]
-        pop.sort(key=lambda r: fr._lcb95(r["n_evals"], r["mean"], r["var"]), reverse=True)
+        pop.sort(key=lambda r: lower_confidence(r["n_evals"], r["mean"], r["var"]), reverse=True)
         assert {r["tree"] for r in pop[: CONFIG.elite]} <= set(trees)
     assert len(trees) <= CONFIG.islands * CONFIG.elite + len(store.champions())
     assert cands[0].source.startswith("elite")  # the EA's ranking comes first

@@ -64,7 +64,7 @@ MU_DISC = 0.3  # robot-frisbee friction coefficient
 MU_ROBOT = 0.3  # robot-robot friction coefficient
 DISC_SHARE = 0.75  # share of a blocked robot-frisbee overlap the frisbee takes: m_robot / (m_robot + m_frisbee)
 CAMERA_RANGE = 1.5
-CAMERA_OFFSET = 0.03
+CAMERA_OFFSET = 0.0
 WHEEL_NOISE = 0.05
 IR_NOISE = 0.02
 COMPASS_NOISE = 0.0175
@@ -608,6 +608,15 @@ def push_disc(s, dts):
 
 
 @ti.func
+def unit(dx, dy, d):
+    """(dx, dy) / d, the contact normal of two overlapping discs ((1, 0) if their centres coincide)."""
+    n = vec2(1.0, 0.0)
+    if d > 1e-9:
+        n = vec2(dx / d, dy / d)
+    return n
+
+
+@ti.func
 def separate_robots(s, dts, it):
     """Robot-robot overlaps split equally; on the first pass (it == 0), Coulomb friction (robot_friction times the
     normal correction) cancels the contact points' relative sliding during this sub-step. Returns how many
@@ -623,11 +632,9 @@ def separate_robots(s, dts, it):
                 d2 = dx * dx + dy * dy
                 if d2 < (2 * RADIUS) * (2 * RADIUS):
                     d = ti.sqrt(d2)
-                    nx = ti.f32(1.0)
-                    ny = ti.f32(0.0)
-                    if d > 1e-9:
-                        nx = dx / d
-                        ny = dy / d
+                    n = unit(dx, dy, d)
+                    nx = n[0]
+                    ny = n[1]
                     half = 0.5 * (2 * RADIUS - d)
                     if half > 5e-6:
                         found += 1
@@ -666,11 +673,9 @@ def separate_disc(s):
             reach = RADIUS + DISC_RADIUS
             if d2 < reach * reach:
                 d = ti.sqrt(d2)
-                nx = ti.f32(1.0)
-                ny = ti.f32(0.0)
-                if d > 1e-9:
-                    nx = dx / d
-                    ny = dy / d
+                n = unit(dx, dy, d)
+                nx = n[0]
+                ny = n[1]
                 ov = reach - d
                 if ov > 1e-5:
                     found += 1

@@ -42,6 +42,7 @@ import numpy as np
 from btlang.ast import Node, with_prefix
 from btlang.errors import BtlangError
 from btlang.evolution.config import EAConfig
+from btlang.evolution.individual import lower_confidence
 from btlang.rng import hash_key
 from btlang.stats import mean_ci95
 
@@ -118,26 +119,17 @@ class FreshResult:
         return f"EA fitness {self.ea_fitness:+.4f} over {self.ea_n_evals} evaluations"
 
 
-def _lcb95(n: int, mean: float | None, var: float | None) -> float:
-    """As ``Individual.lcb95``, from stored statistics."""
-    if not n or mean is None:
-        return -math.inf
-    if n == 1:
-        return mean - 0.5 * abs(mean)
-    return mean - 1.96 * math.sqrt(max(var or 0.0, 0.0) / n)
-
-
 def candidates(store, config: EAConfig) -> list[Candidate]:
     """The run's candidates (see the module docstring), deduplicated by tree."""
     elites: list[Candidate] = []
     for island in store.island_ids():
         pop = [r for r in store.population(island) if r["n_evals"]]
-        ranked = sorted(pop, key=lambda r: (_lcb95(r["n_evals"], r["mean"], r["var"]),
+        ranked = sorted(pop, key=lambda r: (lower_confidence(r["n_evals"], r["mean"], r["var"]),
                                             r["mean"] if r["mean"] is not None else -math.inf, -r["id"]),
                         reverse=True)
         for r in ranked[: config.elite]:
             elites.append(Candidate(int(r["id"]), r["tree"], f"elite island {island}", r["mean"],
-                                    r["n_evals"], _lcb95(r["n_evals"], r["mean"], r["var"])))
+                                    r["n_evals"], lower_confidence(r["n_evals"], r["mean"], r["var"])))
     elites.sort(key=lambda c: (c.ea_lcb95, c.ea_fitness if c.ea_fitness is not None else -math.inf, -c.id),
                 reverse=True)
     champions = [Candidate(int(g["id"]), g["tree"],

@@ -37,6 +37,18 @@ def tree_text(tree: Node) -> str:
     return to_text(tree, width=ONE_LINE)
 
 
+def lower_confidence(n_evals: int, mean: float | None, var: float | None, z: float = 1.96) -> float:
+    """The modified tournament's fitness from evaluation statistics: mean - z*sqrt(var/n), or
+    half the fitness after a single evaluation (paper section 3.6; for a negative fitness the
+    same penalty, mean - |mean|/2, so one evaluation never looks better than it was); -inf if
+    never evaluated."""
+    if not n_evals or mean is None:
+        return -math.inf
+    if n_evals == 1:
+        return mean - 0.5 * abs(mean)  # half the fitness (a penalty also when negative)
+    return mean - z * math.sqrt(max(var or 0.0, 0.0) / n_evals)
+
+
 @dataclass
 class Individual:
     id: int
@@ -60,15 +72,8 @@ class Individual:
         self.var = m2 / (n - 1) if n > 1 else 0.0
 
     def lower_confidence(self, z: float = 1.96) -> float:
-        """The modified tournament's fitness: mean - z*sqrt(var/n), or half the fitness
-        after a single evaluation (paper section 3.6; for a negative fitness the same
-        penalty, mean - |mean|/2, so one evaluation never looks better than it was);
-        -inf if never evaluated."""
-        if self.n_evals == 0:
-            return -math.inf
-        if self.n_evals == 1:
-            return self.mean - 0.5 * abs(self.mean)  # half the fitness (a penalty also when negative)
-        return self.mean - z * math.sqrt(self.var / self.n_evals)
+        """The modified tournament's fitness (``lower_confidence``)."""
+        return lower_confidence(self.n_evals, self.mean, self.var, z)
 
     @property
     def lcb95(self) -> float:
