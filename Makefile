@@ -4,10 +4,10 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-# The README's main job: a short island-model evolution of the frisbee task.
-# 3 islands x 64 individuals, 9 robots x 30 s per evaluation, 16 minutes of experiment time
-# (79 generations, 7 real-swarm segments): about 2-3 minutes on 2 cores.
-EVOLVE_ARGS ?= --islands 3 --pop 64 --seconds 30 --seed 1 --out runs/quickstart-$$(date +%Y%m%d-%H%M%S)
+# The README's main job: a short island-model evolution of the frisbee task with the default EA.
+# 6 islands x 128 individuals, 9 robots x 60 s per evaluation, 16 minutes of experiment time
+# (79 generations, 7 real-swarm segments), then the fresh step: about 2 minutes on 2 cores.
+EVOLVE_ARGS ?= --islands 6 --pop 128 --seed 1 --out runs/quickstart-$$(date +%Y%m%d-%H%M%S)
 
 .PHONY: evolve test lint bench clean
 

@@ -1,17 +1,25 @@
-"""Benchmark: the island-model EA at the paper's defaults for a fixed wall time.
+"""Benchmark: the EAs side by side, each champion judged on fresh scenarios (issue 9).
 
-Spec section 7 / issue #5. Nine islands of 256 individuals, one 60 s evaluation of nine
-robots each per generation (all islands in one simulator launch), for ``--wall-minutes``
-of wall time (default 10). Records, per generation, the wall time, the EA fitness (as the
-paper's Table 2: the mean over islands of each island's fittest individual's mean fitness),
-the best island's, and the population mean of the generation's evaluations; reports
-generations per minute and compile time apart. Paper anchor: 84
-generations of 12.2 s, final mean EA fitness 0.21 (best 0.30). Targets: 84 generations
-on all nine islands in under 15 minutes, mean EA fitness >= 0.21 at the end.
+For every EA (``--ea``, default ``paper`` and ``default``) and every seed (default 1 2 3) it
+runs ``btc evolve`` exactly as a user would (paper defaults unless told otherwise: 9 islands
+x 256, 9 robots x 60 s, 84 generations, the real swarm on), then measures:
 
-Prints a table and writes ``benchmarks/results/evolution.json``. Smaller runs:
+- **wall**: minutes of the whole ``btc evolve`` (compile, evolution, real swarm, fresh step);
+- **EA fitness**: the EA's own figure at the last generation (the mean over islands of each
+  island's fittest's mean f_evo), which flatters the controllers;
+- **fresh champion**: ``best.bt`` (the run's pick by its fresh step) over ``--runs`` (1000)
+  held-out 60 s runs from random and from left starts, mean +- 95% interval, on scenarios
+  under ``MEASURE_SEED``, which neither the EA nor the fresh step ever simulates;
+- **real swarm**: f_real per segment, the paper's Table 2 layout (paper, mean of 9 runs:
+  0.019 0.038 0.055 0.060 0.067 0.078 0.085);
+- **r(elite)**: the Pearson correlation between the recorded EA mean and the fresh mean (over
+  ``--elite-runs`` held-out runs each) across the final elites of all islands.
 
-    python benchmarks/evolution.py --wall-minutes 3 --islands 3 --pop 64 --seconds 20
+Prints a table (markdown) and writes ``benchmarks/results/evolution.json``; every run
+directory stays under ``--work`` for ``btc runs show``. The README's main job, for example:
+
+    python benchmarks/evolution.py --islands 4 --pop 128 --seconds 30 --generations 84 \
+        --no-real-swarm --seeds 1 2 3 --out benchmarks/results/evolution_readme.json
 """
 
 from __future__ import annotations
@@ -20,88 +28,156 @@ import argparse
 import json
 import os
 import platform
-import resource
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+from scipy import stats
 
-from btlang.evolution.config import EAConfig
-from btlang.evolution.run import Evolution, write_atomic
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
 
-RESULTS = Path(__file__).resolve().parent / "results" / "evolution.json"
-PAPER = {"generations": 84, "seconds_per_generation": 12.2, "ea_fitness": 0.21, "best_run_ea_fitness": 0.30}
+from btlang.evolution.config import EAConfig  # noqa: E402
+from btlang.evolution.fresh import candidates, evaluate_candidates  # noqa: E402
+from btlang.evolution.run import write_atomic  # noqa: E402
+from btlang.evolution.store import RunStore  # noqa: E402
+from btlang.parser import parse_program  # noqa: E402
+from btlang.stats import mean_ci95  # noqa: E402
+from runtime import api  # noqa: E402
+
+MEASURE_SEED = 4242  # fresh champions are measured here; the fresh step uses fresh_seed(run seed)
+PAPER_TABLE2 = [0.019, 0.038, 0.055, 0.060, 0.067, 0.078, 0.085]  # mean of 9 runs per segment
+PAPER = {"evolved_806768": 0.27, "tuned_806768": 0.30, "real_last_segment": 0.085}
+BTC = [sys.executable, "-m", "btlang.cli.main"]
+
+
+def evolve(ea: str, seed: int, args, work: Path) -> tuple[Path, float]:
+    out = work / f"{ea}-s{seed}"
+    if (out / "best.bt").exists() and args.reuse:
+        return out, float("nan")
+    cmd = [*BTC, "evolve", "--ea", ea, "--seed", str(seed), "--out", str(out), "--quiet",
+           "--islands", str(args.islands), "--pop", str(args.pop), "--seconds", f"{args.seconds:g}",
+           "--generations", str(args.generations), "--fresh", str(args.fresh)]
+    if args.no_real_swarm:
+        cmd.append("--no-real-swarm")
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    return out, time.perf_counter() - t0
+
+
+def measure(tree, start: str, args) -> dict:
+    res = api.simulate(tree, robots=9, seconds=args.seconds, sims=args.runs, seed=MEASURE_SEED, start=start)
+    mean, std, ci = mean_ci95(np.asarray(res.f_raw, np.float64))
+    return {"mean": mean, "std": std, "ci95": ci, "n": args.runs}
+
+
+def elite_correlation(store, config: EAConfig, n: int) -> dict:
+    """Recorded EA mean vs fresh mean over the final elites (scenarios above the fresh step's)."""
+    elites = [c for c in candidates(store, config)
+              if c.source.startswith("elite") and c.ea_fitness is not None]
+    fresh = evaluate_candidates(elites, config, n, first=100_000)
+    ea = np.array([r.ea_fitness for r in fresh])
+    fr = np.array([r.mean for r in fresh])
+    varied = len(fresh) > 2 and ea.std() > 0 and fr.std() > 0
+    r = float(stats.pearsonr(ea, fr).statistic) if varied else float("nan")
+    top = int(np.argmax(ea)) if len(fresh) else 0
+    return {"r": r, "trees": len(fresh), "n": n, "best_fresh": float(fr.max()) if len(fr) else float("nan"),
+            "top_recorded_fresh": float(fr[top]) if len(fr) else float("nan")}
+
+
+def one_run(ea: str, seed: int, args, work: Path) -> dict:
+    out, wall = evolve(ea, seed, args, work)
+    store = RunStore.open(out)
+    try:
+        config = EAConfig.from_dict(store.config)
+        last = [g for g in store.generations() if g["generation"] == config.total_generations - 1]
+        ea_fitness = float(np.mean([g["best_fitness"] for g in last])) if last else float("nan")
+        segments = [float(s["f_real"]) for s in store.segments()]
+        corr = elite_correlation(store, config, args.elite_runs) if args.elite_runs else {}
+    finally:
+        store.close(None)
+    tree = parse_program((out / "best.bt").read_text(encoding="utf-8")).root
+    row = {"ea": ea, "seed": seed, "dir": str(out), "wall_min": wall / 60.0, "ea_fitness": ea_fitness,
+           "fresh_random": measure(tree, "random", args), "fresh_left": measure(tree, "left", args),
+           "segments": segments, "elite": corr}
+    print(f"  {ea} seed {seed}: {row['wall_min']:.1f} min, EA fitness {ea_fitness:+.3f}, fresh random "
+          f"{row['fresh_random']['mean']:+.4f}, left {row['fresh_left']['mean']:+.4f}, "
+          f"r(elite) {corr.get('r', float('nan')):.2f}", flush=True)
+    return row
+
+
+def fmt(m: dict) -> str:
+    return f"{m['mean']:+.3f} ± {m['ci95']:.3f}"
+
+
+def table(rows: list[dict], baseline: dict) -> str:
+    segs = max((len(r["segments"]) for r in rows), default=0)
+    head = ["EA", "seed", "wall min", "EA fitness", "fresh random", "fresh left", "r(elite)"]
+    head += [f"real {k + 1}" for k in range(segs)]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        cells = [r["ea"], str(r["seed"]), f"{r['wall_min']:.1f}", f"{r['ea_fitness']:+.3f}",
+                 fmt(r["fresh_random"]), fmt(r["fresh_left"]), f"{r['elite'].get('r', float('nan')):.2f}"]
+        cells += [f"{x:+.3f}" for x in r["segments"]] + [""] * (segs - len(r["segments"]))
+        lines.append("| " + " | ".join(cells) + " |")
+    for ea in dict.fromkeys(r["ea"] for r in rows):
+        mine = [r for r in rows if r["ea"] == ea]
+        mean = {k: float(np.mean([r[k]["mean"] for r in mine])) for k in ("fresh_random", "fresh_left")}
+        cells = [f"**{ea}, mean of {len(mine)}**", "", f"{np.mean([r['wall_min'] for r in mine]):.1f}",
+                 f"{np.mean([r['ea_fitness'] for r in mine]):+.3f}", f"{mean['fresh_random']:+.3f}",
+                 f"{mean['fresh_left']:+.3f}",
+                 f"{np.nanmean([r['elite'].get('r', np.nan) for r in mine]):.2f}"]
+        cells += [f"{np.mean([r['segments'][k] for r in mine if len(r['segments']) > k]):+.3f}"
+                  for k in range(segs)]
+        lines.append("| " + " | ".join(cells) + " |")
+    if segs:
+        cells = ["paper (Table 2)", "", "", "0.21", "0.27 (806768)", "", ""]
+        cells += [f"{x:+.3f}" for x in PAPER_TABLE2[:segs]] + [""] * (segs - len(PAPER_TABLE2[:segs]))
+        lines.append("| " + " | ".join(cells) + " |")
+    lines.append(f"| examples/pusher.bt | | | | {fmt(baseline['random'])} | {fmt(baseline['left'])} | |"
+                 + " |" * segs)
+    return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
-    d = EAConfig()
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--wall-minutes", type=float, default=10.0, help="wall time to evolve for (default 10)")
-    p.add_argument("--max-generations", type=int, default=None, help="stop after this many generations")
-    p.add_argument("--islands", type=int, default=d.islands)
-    p.add_argument("--pop", type=int, default=d.pop)
-    p.add_argument("--seconds", type=float, default=d.seconds)
-    p.add_argument("--robots", type=int, default=d.robots)
-    p.add_argument("--seed", type=int, default=d.seed)
-    p.add_argument("--backend", default=d.backend)
-    p.add_argument("--arch", default=d.arch)
-    p.add_argument("--out", type=Path, default=RESULTS)
+    p.add_argument("--ea", nargs="+", default=["paper", "default"])
+    p.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3])
+    p.add_argument("--islands", type=int, default=9)
+    p.add_argument("--pop", type=int, default=256)
+    p.add_argument("--seconds", type=float, default=60.0)
+    p.add_argument("--generations", type=int, default=84)
+    p.add_argument("--no-real-swarm", action="store_true")
+    p.add_argument("--fresh", type=int, default=256, help="the runs' own fresh step (btc evolve --fresh)")
+    p.add_argument("--runs", type=int, default=1000, help="held-out runs per champion and start")
+    p.add_argument("--elite-runs", type=int, default=64, help="held-out runs per final-elite tree (0: skip)")
+    p.add_argument("--work", type=Path, default=None, help="where the runs go (default: a temporary folder)")
+    p.add_argument("--reuse", action="store_true", help="measure runs already in --work instead of evolving")
+    p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "evolution.json")
     args = p.parse_args(argv)
-
-    elite = max(1, round(args.pop * d.elite / d.pop))
-    migrants = min(d.migrants, args.pop - elite)
-    config = EAConfig(islands=args.islands, pop=args.pop, elite=elite, migrants=migrants,
-                      seconds=args.seconds, robots=args.robots, seed=args.seed, backend=args.backend,
-                      arch=args.arch, real_swarm=False, generations=args.max_generations or 10**6)
-    t0 = time.perf_counter()
-    evo = Evolution.new(config)
-    evo.evaluate([evo.islands[0].population[0].tree], np.zeros(1, dtype=np.uint32))  # compile
-    compile_s = time.perf_counter() - t0
-    rows = []
-    start = time.perf_counter()
-    limit = args.wall_minutes * 60.0
-    print(f"{config.islands} islands x {config.pop} x {config.robots} robots x {config.seconds:g}s; "
-          f"compile+init {compile_s:.1f}s; evolving for {args.wall_minutes:g} min", flush=True)
-    print(f"{'gen':>4} {'wall s':>8} {'EA fit':>7} {'best':>7} {'pop mean':>8} {'sims/s':>8}")
-    while not evo.done and time.perf_counter() - start < limit:
-        s = evo.step()
-        wall = time.perf_counter() - start
-        row = {"generation": s.generation + 1, "wall_s": round(wall, 2), "ea_fitness": s.ea_fitness,
-               "best": float(max(s.best)), "population_mean": s.population_mean,
-               "sims_per_s": round(s.sims_per_second, 1)}
-        rows.append(row)
-        print(f"{row['generation']:>4} {wall:8.1f} {row['ea_fitness']:+7.3f} {row['best']:+7.3f} "
-              f"{row['population_mean']:+8.3f} {row['sims_per_s']:8.0f}", flush=True)
-    wall = time.perf_counter() - start
-    gens = len(rows)
-    per_min = gens / (wall / 60.0) if wall > 0 else 0.0
-    robot_steps = gens * config.islands * config.pop * config.robots * round(config.seconds / 0.1)
-    result = {
-        "machine": f"{platform.machine()} {os.cpu_count()}-core {platform.system()}",
-        "python": sys.version.split()[0],
-        "config": config.to_dict(),
-        "compile_and_init_s": round(compile_s, 2),
-        "wall_s": round(wall, 2),
-        "generations": gens,
-        "generations_per_minute": round(per_min, 3),
-        "seconds_per_generation": round(wall / gens, 2) if gens else None,
-        "robot_steps_per_s": round(robot_steps / wall, 0) if wall > 0 else None,
-        "final_ea_fitness": rows[-1]["ea_fitness"] if rows else None,
-        "final_best_fitness": rows[-1]["best"] if rows else None,
-        "final_population_mean": rows[-1]["population_mean"] if rows else None,
-        "minutes_for_84_generations": round(84 / per_min, 1) if per_min else None,
-        "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
-        "paper": PAPER,
-        "curve": rows,
-    }
-    print(f"\n{gens} generations in {wall:.0f}s: {per_min:.2f} generations/min "
-          f"(84 generations would take {result['minutes_for_84_generations']} min); "
-          f"final EA fitness {result['final_ea_fitness']:.3f}, best {result['final_best_fitness']:.3f}, "
-          f"population mean {result['final_population_mean']:.3f}; "
-          f"peak RSS {result['peak_rss_mb']} MB")
+    work = args.work or Path(tempfile.mkdtemp(prefix="btlang-evolution-"))
+    work.mkdir(parents=True, exist_ok=True)
+    print(f"{len(args.ea)} EAs x {len(args.seeds)} seeds: {args.islands} islands x {args.pop}, "
+          f"{args.seconds:g} s, {args.generations} generations; runs in {work}", flush=True)
+    pusher = parse_program((ROOT / "examples" / "pusher.bt").read_text(encoding="utf-8")).root
+    baseline = {"random": measure(pusher, "random", args), "left": measure(pusher, "left", args)}
+    rows = [one_run(ea, seed, args, work) for seed in args.seeds for ea in args.ea]
+    rows.sort(key=lambda r: (args.ea.index(r["ea"]), r["seed"]))
+    text = table(rows, baseline)
+    print()
+    print(f"fresh: best.bt over {args.runs} held-out {args.seconds:g} s runs (seed {MEASURE_SEED}), "
+          f"mean ± 95% CI; r(elite) over {args.elite_runs} runs per final-elite tree")
+    print(text)
+    result = {"machine": f"{platform.machine()} {os.cpu_count()}-core {platform.system()}",
+              "python": sys.version.split()[0], "settings": {k: (str(v) if isinstance(v, Path) else v)
+                                                             for k, v in vars(args).items()},
+              "measure_seed": MEASURE_SEED, "pusher": baseline, "paper": PAPER, "paper_table2": PAPER_TABLE2,
+              "runs": rows, "table": text}
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    write_atomic(args.out, json.dumps(result, indent=2) + "\n")
+    write_atomic(args.out, json.dumps(result, indent=1) + "\n")
     print(f"wrote {args.out}")
     return 0
 

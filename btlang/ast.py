@@ -25,9 +25,12 @@ class Node:
     args: tuple = ()
     key: int | None = None
     _hash: int = field(default=0, compare=False, repr=False)
+    # the child arguments, computed once: tree walks read them millions of times per run
+    _children: tuple = field(default=(), compare=False, repr=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_hash", hash((self.op, self.args, self.key)))
+        object.__setattr__(self, "_children", tuple(a for a in self.args if isinstance(a, Node)))
 
     def __hash__(self) -> int:
         return self._hash
@@ -38,7 +41,7 @@ class Node:
 
     @property
     def children(self) -> tuple[Node, ...]:
-        return tuple(a for a in self.args if isinstance(a, Node))
+        return self._children
 
     @property
     def params(self) -> tuple:

@@ -47,24 +47,31 @@ def numbers(kind_code: str) -> st.SearchStrategy:
     )
 
 
-def _params(kind: NodeKind) -> st.SearchStrategy:
+def _reads(everything: tuple[str, ...], writable: tuple[str, ...], dataflow: bool) -> st.SearchStrategy:
+    """A read argument; with ``dataflow``, a writable register (component) half of the time."""
+    if dataflow:
+        return st.one_of(st.sampled_from(writable), st.sampled_from(everything))
+    return st.sampled_from(everything)
+
+
+def _params(kind: NodeKind, dataflow: bool = False) -> st.SearchStrategy:
     parts = []
     for a in kind.params:
         if a == "W":
             parts.append(st.sampled_from(WRITABLE))
         elif a == "V":
-            parts.append(st.sampled_from(READABLE))
+            parts.append(_reads(READABLE, WRITABLE, dataflow))
         elif a == "X":
             parts.append(st.sampled_from(WRITABLE_COMPONENTS))
         elif a == "S":
-            parts.append(st.sampled_from(READABLE_COMPONENTS))
+            parts.append(_reads(READABLE_COMPONENTS, WRITABLE_COMPONENTS, dataflow))
         else:
             parts.append(numbers(a))
     return st.tuples(*parts)
 
 
-def _leaf(kinds: tuple[NodeKind, ...]) -> st.SearchStrategy[Node]:
-    return st.sampled_from(kinds).flatmap(lambda k: _params(k).map(lambda p: Node(k.name, p)))
+def _leaf(kinds: tuple[NodeKind, ...], dataflow: bool = False) -> st.SearchStrategy[Node]:
+    return st.sampled_from(kinds).flatmap(lambda k: _params(k, dataflow).map(lambda p: Node(k.name, p)))
 
 
 def _inner(children: st.SearchStrategy[Node], max_children: int) -> st.SearchStrategy[Node]:
@@ -85,6 +92,21 @@ def trees(
     return st.recursive(
         _leaf(leaves), lambda ch: _inner(ch, max_children), max_leaves=max_leaves
     ).map(assign_keys)
+
+
+# Leaves that write or read registers: the actions and the register queries.
+DATAFLOW_LEAVES = tuple(k for k in LEAVES if k.group == "action" or
+                        (k.group == "query" and any(a in ("V", "S") for a in k.params)))
+
+
+def dataflow_trees(max_leaves: int = 24, max_children: int = 4) -> st.SearchStrategy[Node]:
+    """Random valid trees biased toward register data flow: half the leaves are writes or
+    register queries, and half the register reads name a writable register (vgoal, vscr) or
+    one of its components, so that a write followed by a read of the same register, the
+    case the reducer's liveness and dead-write guards must get right, is common (uniform
+    trees read a writable register in about one read of five)."""
+    leaf = st.one_of(_leaf(DATAFLOW_LEAVES, dataflow=True), _leaf(LEAVES, dataflow=True))
+    return st.recursive(leaf, lambda ch: _inner(ch, max_children), max_leaves=max_leaves).map(assign_keys)
 
 
 def _vec(scale: float = 3.0) -> st.SearchStrategy:

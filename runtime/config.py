@@ -149,13 +149,17 @@ class Limits:
     max_robots: int = 16
 
 
+STARTS = ("random", "left", "mixed")  # runtime.scenario.initial_poses
+
+
 @dataclass(frozen=True)
 class SimConfig:
     robots: int = 9
     seconds: float = 60.0
     dt: float = 0.1  # control step (s)
     profile: str = "fast"
-    start: str = "random"  # "random": anywhere, not overlapping; "left": x < start_left_x
+    # "random": anywhere, not overlapping; "left": x < start_left_x; "mixed": either, per scenario
+    start: str = "random"
     robot: RobotModel = field(default_factory=RobotModel)
     arena: ArenaConfig = field(default_factory=ArenaConfig)
     controller: ControllerConfig = DEFAULT_CONTROLLER
@@ -167,8 +171,8 @@ class SimConfig:
             raise BtlangError(f"swarm size must be 1..{self.limits.max_robots}, got {self.robots}")
         if self.seconds <= 0 or self.dt <= 0:
             raise BtlangError("seconds and dt must be positive")
-        if self.start not in ("random", "left"):
-            raise BtlangError(f"start must be 'random' or 'left', got {self.start!r}")
+        if self.start not in STARTS:
+            raise BtlangError(f"start must be one of {', '.join(STARTS)}, got {self.start!r}")
         profile(self.profile)
 
     @property

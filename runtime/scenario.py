@@ -4,7 +4,8 @@ Runtime stage, host side (numpy). A scenario id fully determines the start:
 robot i's candidate positions and heading are ``rand01(seed, scenario, i,
 attempt, channel)``, accepted when clear of the frisbee, the walls and the
 robots placed before it. ``start="left"`` draws x below ``start_left_x`` (the
-paper's real-world protocol).
+paper's real-world protocol); ``start="mixed"`` makes each scenario one or the other,
+left when ``rand01(seed, scenario, 0, 0, CH_START) < 0.5`` (half of them on average).
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import numpy as np
 from btlang.errors import BtlangError
 from btlang.rng import rand01_np
 
-CH_X, CH_Y, CH_HEADING = 100, 101, 102
+CH_X, CH_Y, CH_HEADING, CH_START = 100, 101, 102, 103
 MAX_ATTEMPTS = 200
 
 
@@ -26,7 +27,11 @@ def initial_poses(config, scenarios: np.ndarray, seed: int) -> np.ndarray:
     arena = config.arena
     gap = arena.start_margin
     lo_x = -arena.half_x + rad + gap
-    hi_x = (arena.start_left_x if config.start == "left" else arena.half_x) - rad - gap
+    if config.start == "mixed":
+        left = rand01_np(seed, scen, 0, 0, CH_START) < 0.5
+    else:
+        left = np.full(n_s, config.start == "left")
+    hi_x_all = np.where(left, arena.start_left_x, arena.half_x) - rad - gap
     lo_y, hi_y = -arena.half_y + rad + gap, arena.half_y - rad - gap
     poses = np.zeros((n_s, n_r, 3), np.float64)
     for i in range(n_r):
@@ -35,6 +40,7 @@ def initial_poses(config, scenarios: np.ndarray, seed: int) -> np.ndarray:
             idx = np.nonzero(todo)[0]
             if len(idx) == 0:
                 break
+            hi_x = hi_x_all[idx]
             x = lo_x + (hi_x - lo_x) * rand01_np(seed, scen[idx], i, attempt, CH_X)
             y = lo_y + (hi_y - lo_y) * rand01_np(seed, scen[idx], i, attempt, CH_Y)
             ok = np.hypot(x, y) >= rad + arena.frisbee_radius + gap

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from btlang.ast import strip_prefix
 from btlang.cli.main import main
 from btlang.evolution.store import RunStore
@@ -77,3 +79,36 @@ def test_bad_settings_are_clear_errors(tmp_path, capsys):
     assert evolve("--resume", str(tmp_path / "missing")) == 1
     assert "no run store" in capsys.readouterr().err
     assert evolve("--resume", str(tmp_path), "--pop", "8") == 2
+
+
+def test_the_ea_is_chosen_by_name_and_kept_by_the_run(tmp_path, capsys):
+    from btlang.evolution.config import EA_PRESETS
+
+    paper, default = tmp_path / "paper", tmp_path / "default"
+    assert evolve(*TINY, "--generations", "1", "--ea", "paper", "--out", str(paper), "--quiet",
+                  "--fresh", "0") == 0
+    assert evolve(*TINY, "--generations", "1", "--out", str(default), "--quiet", "--fresh", "0",
+                  "--evaluations", "2") == 0
+    saved = {run.name: checkpoint(run)["config"] for run in (paper, default)}
+    assert saved["paper"]["ea"] == "paper" and saved["paper"]["p_replace"] == 0.25
+    assert saved["paper"]["evaluations"] == 1 and saved["paper"]["p_mutant"] == 0.0
+    assert saved["default"]["ea"] == "default" and saved["default"]["evaluations"] == 2  # the flag wins
+    for name, value in EA_PRESETS["default"].items():
+        if name != "evaluations":
+            assert saved["default"][name] == value
+    store = RunStore.open(default)
+    try:
+        assert all(row["n_evals"] == 2 for row in store.population(0, 0))  # 2 evaluations each
+    finally:
+        store.close(None)
+    capsys.readouterr()
+    for flag in (["--ea", "paper"], ["--evaluations", "3"], ["--crn"], ["--start", "left"],
+                 ["--p-mutant", "0.1"], ["--fittest-min-evals", "2"]):
+        assert evolve("--resume", str(default), *flag) == 2
+        assert f"cannot change {flag[0]}" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as stop:
+        evolve(*TINY, "--ea", "mine", "--out", str(tmp_path / "z"))
+    assert stop.value.code == 2 and "invalid choice: 'mine'" in capsys.readouterr().err
+    assert evolve(*TINY, "--p-crossover", "0.8", "--p-mutant", "0.5", "--out", str(tmp_path / "w")) == 1
+    assert "p_crossover + p_mutant must be at most 1" in capsys.readouterr().err
+    assert not (tmp_path / "w").exists()

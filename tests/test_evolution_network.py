@@ -106,7 +106,7 @@ def test_btc_evolve_with_btc_island_and_resume_reconnects(tmp_path):
     first, total = 6, 16
     island = start(["island", "--island", "2", "--bind", f"tcp://127.0.0.1:{is_port}",
                     "--peer", f"127.0.0.1:{ev_port}", "--out", str(net_dir), "--pop", "8",
-                    "--generations", "60", "--seconds", "1", "--seed", "5", "--pace", "0.2", "--quiet"],
+                    "--generations", "100000", "--seconds", "1", "--seed", "5", "--pace", "0.2", "--quiet"],
                    cheap=True)
     procs = {"btc island": island}
     try:
@@ -124,6 +124,7 @@ def test_btc_evolve_with_btc_island_and_resume_reconnects(tmp_path):
                          "--fresh", "0"],
                         cheap=True)
         finish({"resumed btc evolve": resumed})
+        # btc island runs until told to stop (100000 generations): no race with the two runs above
         assert island.poll() is None, "btc island ended before the resumed run: nothing to hear"
         island.terminate()  # SIGTERM: stops after its generation in progress, exit 130
         assert island.wait(timeout=TIMEOUT_S) == 130

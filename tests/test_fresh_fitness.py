@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import math
 import sqlite3
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,6 +23,8 @@ from btlang.evolution.store import SCHEMA_VERSION, RunStore, StoreError
 from btlang.parser import parse, parse_file
 from btlang.stats import mean_ci95, t975
 from tests.netutil import cheap_evaluator
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 CONFIG = EAConfig(islands=2, pop=8, elite=2, robots=2, seconds=2.0, seed=7, real_swarm=False,
                   generations=3)
@@ -177,13 +180,13 @@ def test_mean_ci95_against_numpy():
 
 
 def test_btc_sim_json_median_and_ci95(capsys):
-    assert main(["sim", "examples/pusher.bt", "--sims", "4", "--robots", "2", "--seconds", "3",
+    assert main(["sim", str(EXAMPLES / "pusher.bt"), "--sims", "4", "--robots", "2", "--seconds", "3",
                  "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     f = np.array(d["fitness"])
     assert d["fitness_median"] == pytest.approx(np.median(f))
     assert d["fitness_ci95"] == pytest.approx(3.1824 * np.std(f, ddof=1) / 2.0, abs=1e-9)
-    assert main(["sim", "examples/pusher.bt", "--sims", "4", "--robots", "2", "--seconds", "3"]) == 0
+    assert main(["sim", str(EXAMPLES / "pusher.bt"), "--sims", "4", "--robots", "2", "--seconds", "3"]) == 0
     assert "95% interval of the mean +-" in capsys.readouterr().out
 
 

@@ -92,6 +92,42 @@ for _k, _unit, _other, _pass_name, _may_pass in (
                                f"({_k} bleft (ifanglt vattr 30) bright)",
                                f"({_k} bleft (repeat 2 bright) (repeat 2 bright))")
 
+# One more negative case per condition of a guard that has several (rule -> (condition, tree)):
+# each tree meets every condition of the guard but the one named, so a guard that forgets
+# that condition rewrites it. (Conditions that only stop a rule from rewriting a node into
+# itself, such as "K is not already 0" or "x is not a constant", have no case: the driver does
+# not count a rewrite that changes nothing, so forgetting them changes no result.)
+GUARD_NEGATIVES: dict[str, list[tuple[str, str]]] = {
+    "write-to-dead-register": [
+        ("the register is read by a query", f"(seq (movv vscr vblue) (ifanglt vscr 30) {MOVE})"),
+        ("the written component is read", f"(seq (maddc vscr.x vblue.y vzero.x 0) (maddc vgoal.x vscr.x vzero.x 1) {MOVE})"),
+        ("the component reaches vgoal through a chain",
+         "(seq (maddc vscr.y vblue.x vzero.x 0) (maddc vscr.x vscr.y vzero.x 1) (maddc vgoal.x vscr.x vzero.x 1))"),
+    ],
+    "unwritten-register-is-zero": [
+        ("the read component is written", f"(sel (maddc vgoal.x vscr.x vzero.x 1) (maddc vscr.x vblue.x vzero.x 0) {MOVE})"),
+        ("the register is written by a later node", f"(seq (ifanglt vscr 30) (addv vgoal vscr vup) (movv vscr vblue) {MOVE})"),
+    ],
+    "fold-constant": [
+        ("more than one status", "(seq bfront (prob 0.5 :key 1))"),
+    ],
+    "seq-dedup": [("the twins write", "(seq bleft (movv vscr vblue) (movv vscr vblue) bright)")],
+    "sel-dedup": [("the twins have memory", "(sel bleft (seqm bfront bright) (seqm bfront bright))")],
+    "seq-dead-write": [
+        ("a child in between reads the register", "(seq (movv vgoal vblue) (successd (ifanglt vgoal 30)) (movv vgoal vattr))"),
+        ("the later write leaves a component", "(seq (movv vgoal vblue) (maddc vgoal.x vattr.x vzero.x 0))"),
+        ("the later write reads the register", "(seq (movv vgoal vblue) (addv vgoal vgoal vattr))"),
+        ("the first is not a write", "(seq (successd bfront) (movv vgoal vattr))"),
+        ("a child in between may fail", "(seq (movv vgoal vblue) (ifanglt vattr 30) (movv vgoal vattr))"),
+    ],
+    "seq-known-again": [
+        ("the copy has memory", "(seq (repeat 2 bfront) bleft (repeat 2 bfront))"),
+    ],
+    "sel-known-again": [("a child in between writes what it reads",
+                         "(sel (ifanglt vscr 30) (movv vscr vblue) (ifanglt vscr 30))")],
+    "repeat-repeat": [("N*M is 10", "(repeat 2 (repeat 5 bfront))")],
+}
+
 CONTEXT_RULES = {"write-to-dead-register", "unwritten-register-is-zero"}
 
 
@@ -127,6 +163,15 @@ def test_negative_case(name):
     r = reduce_tree(neg, rules=_only(name))
     assert r.fired[name] == 0
     assert r.tree == neg
+
+
+@pytest.mark.parametrize("name, condition", [(n, c) for n, cases in sorted(GUARD_NEGATIVES.items())
+                                             for c, _ in cases])
+def test_every_guard_condition_has_a_negative_case(name, condition):
+    tree = _tree(dict(GUARD_NEGATIVES[name])[condition])
+    r = reduce_tree(tree, rules=_only(name))
+    assert r.fired[name] == 0, condition
+    assert r.tree == tree
 
 
 def _embed(context: Node, part: Node, choice: int) -> Node:

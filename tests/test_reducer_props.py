@@ -13,7 +13,7 @@ from btlang.parser import parse, to_text
 from btlang.reducer import analysis as an
 from btlang.reducer import reduce_evolved, reduce_tree
 from btlang.reducer.equiv import tick_difference
-from btlang.testing import sensor_histories, trees
+from btlang.testing import dataflow_trees, sensor_histories, trees
 
 SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=list(HealthCheck))
 # Leaves that make memory composites resume: running, avoiding and changing sensor queries.
@@ -25,6 +25,14 @@ ticks = st.integers(0, 100_000)
 @SETTINGS
 @given(trees(max_leaves=30), sensor_histories(4, 16), seeds, ticks)
 def test_reduced_tree_ticks_identically(tree, history, seed, tick0):
+    r = reduce_tree(tree)
+    assert tick_difference(tree, r.tree, history, seed, tick0) is None, (to_text(tree), to_text(r.tree))
+
+
+@SETTINGS
+@given(dataflow_trees(max_leaves=30), sensor_histories(4, 16), seeds, ticks)
+def test_reduction_keeps_register_data_flow(tree, history, seed, tick0):
+    """Trees where writes are read again (by actions, queries and the motor law)."""
     r = reduce_tree(tree)
     assert tick_difference(tree, r.tree, history, seed, tick0) is None, (to_text(tree), to_text(r.tree))
 

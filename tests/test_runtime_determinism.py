@@ -5,18 +5,20 @@ import hashlib
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 
 from btlang.parser import parse_program
 from runtime import api
 
-PUSHER = parse_program(open("examples/pusher.bt").read()).root
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+PUSHER = parse_program((EXAMPLES / "pusher.bt").read_text()).root
 SCRIPT = """
 import hashlib, numpy as np
 from btlang.parser import parse_program
 from runtime import api
-tree = parse_program(open("examples/pusher.bt").read()).root
+tree = parse_program(open(PUSHER_FILE).read()).root
 res = api.simulate(tree, sims=24, seconds=10, seed=9)
 log = api.log_trajectory(tree, seconds=5, seed=9, scenario=3)
 print("HASH", hashlib.sha1(res.sum_dx.tobytes() + log.poses.tobytes() + log.prox.tobytes()).hexdigest())
@@ -25,7 +27,8 @@ print("HASH", hashlib.sha1(res.sum_dx.tobytes() + log.poses.tobytes() + log.prox
 
 def _hash_with_threads(n: int) -> str:
     env = dict(os.environ, BTLANG_CPU_THREADS=str(n))
-    out = subprocess.run([sys.executable, "-c", SCRIPT], capture_output=True, text=True, env=env, timeout=300)
+    script = f"PUSHER_FILE = {str(EXAMPLES / 'pusher.bt')!r}\n" + SCRIPT
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
     return [line for line in out.stdout.splitlines() if line.startswith("HASH")][0]
 

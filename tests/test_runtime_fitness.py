@@ -1,11 +1,15 @@
 """Fitness formulas (spec section 4) on constructed cases and on a simulated run."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from btlang.parser import parse_program
 from runtime import api
 from runtime.fitness import evo_fitness, raw_fitness
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
 def test_raw_fitness_rewards_progress_toward_minus_x():
@@ -27,6 +31,6 @@ def test_evo_fitness_penalty_and_memory_derating():
 
 
 def test_simulated_fitness_is_minus_sum_dx_over_time_and_speed():
-    tree = parse_program(open("examples/pusher.bt").read()).root
+    tree = parse_program((EXAMPLES / "pusher.bt").read_text()).root
     res = api.simulate(tree, sims=3, seconds=10, seed=1)
     assert np.allclose(res.f_raw, -res.sum_dx.astype(np.float64) / (10 * 0.13))

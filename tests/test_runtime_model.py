@@ -5,6 +5,7 @@ import json
 import subprocess
 import sys
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,8 +15,10 @@ from btlang.errors import BtlangError
 from btlang.evolution.config import EAConfig
 from runtime.config import PROFILES, SimConfig, load_model, validate_model
 
-PUSHER = "examples/pusher.bt"
-EXAMPLE = "examples/model.json"
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+PUSHER = str(EXAMPLES / "pusher.bt")
+EXAMPLE = str(EXAMPLES / "model.json")
 BIG_FRISBEE = {"arena": {"frisbee_diameter": 0.4}}
 TINY = dict(robots=2, seconds=10, sims=8, seed=0)  # some of these 8 runs touch the frisbee
 
@@ -117,7 +120,7 @@ def test_compile_writes_the_model_into_the_constants(tmp_path, capsys):
     assert main(["compile", PUSHER, "-o", str(out), "--model", EXAMPLE]) == 0
     src = out.read_text()
     assert "DISC_RADIUS = 0.15\n" in src and "IR_RANGE = 0.045\n" in src
-    assert "model examples/model.json" in src
+    assert f"model {EXAMPLE}" in src
     assert main(["compile", PUSHER, "-o", str(out)]) == 0
     assert "DISC_RADIUS = 0.11\n" in out.read_text()
 
@@ -166,7 +169,7 @@ def test_evolve_and_island_take_the_model(tmp_path):
     parser, _ = build_parser()
     args = parser.parse_args(["evolve", "--model", EXAMPLE])
     assert cmd_evolve._config(args).model == load_model(EXAMPLE)
-    assert cmd_evolve._config(parser.parse_args(["evolve"])) == EAConfig()
+    assert cmd_evolve._config(parser.parse_args(["evolve"])) == EAConfig.preset("default")
     args = parser.parse_args(["island", "--bind", "tcp://127.0.0.1:0", "--model", EXAMPLE])
     assert cmd_island._config(args).model == load_model(EXAMPLE)
     # --resume keeps the run's model

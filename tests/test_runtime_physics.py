@@ -1,5 +1,7 @@
 """Physics invariants of the batched simulator: contacts, arena, frisbee pushing, relocation."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -7,11 +9,13 @@ from btlang.parser import parse, parse_program
 from runtime.config import SimConfig
 from runtime.simulator import Simulator
 
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
 R = 0.0375
 DISC = 0.11
 TOL = 0.005  # allowed interpenetration (m) of the position-based contact projection
 FORWARD = parse("(sel avoiding (movcv vgoal 1 0))")
-PUSHER = parse_program(open("examples/pusher.bt").read()).root
+PUSHER = parse_program((EXAMPLES / "pusher.bt").read_text()).root
 STILL = parse("(movcv vgoal 0 0)")
 
 

@@ -1,13 +1,17 @@
 """The hand-designed pusher (examples/pusher.bt) beats driving forward, over 32 simulations of nine robots."""
 
+from pathlib import Path
+
 import numpy as np
 
 from btlang.parser import parse, parse_program
 from runtime import api
 
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
 
 def test_pusher_beats_forward():
-    pusher = parse_program(open("examples/pusher.bt").read()).root
+    pusher = parse_program((EXAMPLES / "pusher.bt").read_text()).root
     forward = parse("(sel avoiding (movcv vgoal 1 0))")
     p = api.simulate(pusher, robots=9, sims=32, seconds=30, seed=0)
     f = api.simulate(forward, robots=9, sims=32, seconds=30, seed=0)

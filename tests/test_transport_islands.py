@@ -122,7 +122,8 @@ def test_two_islands_exchange_through_kill_and_resume(tmp_path):
 
 def test_sigterm_stops_after_the_generation_and_resume_finishes(tmp_path):
     out = tmp_path / "solo"
-    args = ["--generations", "12", "--pop", "6", "--seconds", "1", "--pace", "0.2", "--quiet"]
+    total = 40  # 8 s at the pace: far more than the signal needs to arrive after generation 3
+    args = ["--generations", str(total), "--pop", "6", "--seconds", "1", "--pace", "0.2", "--quiet"]
     proc = subprocess.Popen(island_cmd("island", "--bind", "tcp://127.0.0.1:0", "--out", str(out), *args),
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     deadline = time.monotonic() + TIMEOUT_S
@@ -137,12 +138,12 @@ def test_sigterm_stops_after_the_generation_and_resume_finishes(tmp_path):
     stopped_at = len(store.generations())
     assert store.info()["status"] == "interrupted" and store.integrity_problems() == []
     store.close(status=None)
-    assert 3 <= stopped_at < 12
+    assert 3 <= stopped_at < total
     done = subprocess.run(island_cmd("island", "--resume", str(out), "--quiet"), capture_output=True,
                           timeout=TIMEOUT_S)
     assert done.returncode == 0, done.stderr.decode()
     store = RunStore.open(out / "island-0")
-    assert [g["generation"] for g in store.generations()] == list(range(12))
+    assert [g["generation"] for g in store.generations()] == list(range(total))
     assert store.info()["status"] == "finished"
     store.close(status=None)
 

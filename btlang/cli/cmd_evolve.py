@@ -36,7 +36,13 @@ import time
 from datetime import datetime
 from pathlib import Path
 
-from btlang.cli.evolution_options import DEFAULTS, Stopper, add_population_options, population_overrides
+from btlang.cli.evolution_options import (
+    DEFAULTS,
+    Stopper,
+    add_population_options,
+    base_config,
+    population_overrides,
+)
 from btlang.errors import BtlangError, UsageError
 from btlang.evolution.config import EAConfig
 from btlang.evolution.individual import Individual
@@ -73,7 +79,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _config(args: argparse.Namespace) -> EAConfig:
-    return DEFAULTS.with_overrides(
+    return base_config(args).with_overrides(
         islands=args.islands, island_offset=args.island_offset, swap_every=args.swap_every,
         real_swarm=args.real_swarm, **population_overrides(args))
 
@@ -261,7 +267,9 @@ def run(args: argparse.Namespace) -> int:
         if args.out and Path(args.out) != Path(args.resume):
             raise UsageError("--resume DIR continues in DIR; do not give --out as well")
         changed = [name for name in ("islands", "island_offset", "pop", "elite", "seconds", "robots", "seed",
-                                     "profile", "backend", "arch", "swap_every", "real_swarm", "model")
+                                     "profile", "backend", "arch", "swap_every", "real_swarm", "model", "ea",
+                                     "evaluations", "crn", "start", "p_replace", "p_crossover", "p_mutant",
+                                     "fittest_min_evals", "rank")
                    if getattr(args, name) is not None]
         if getattr(args, "randomise", False):
             changed.append("randomise")
@@ -304,8 +312,10 @@ def run(args: argparse.Namespace) -> int:
             real = f", real swarm every {c.swap_every:g}s" if c.real_swarm else ""
             first = c.island_offset
             numbers = f" (islands {first}..{first + c.islands - 1})" if first else ""
-            print(f"btc evolve: {c.islands} islands x {c.pop}{numbers}, {c.total_generations} generations, "
-                  f"{c.robots} robots x {c.seconds:g}s per evaluation{real} -> {out}")
+            evals = f"{c.evaluations} x " if c.evaluations > 1 else ""
+            print(f"btc evolve: {c.ea} EA, {c.islands} islands x {c.pop}{numbers}, {c.total_generations} "
+                  f"generations, {evals}{c.robots} robots x {c.seconds:g}s per evaluation ({c.start} start)"
+                  f"{real} -> {out}")
             if link is not None:
                 print(f"btc evolve: islands join the network on {link.bound_endpoint}, "
                       f"peers {' '.join(network['peers']) if network else ''} (not reproducible)")

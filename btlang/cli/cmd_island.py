@@ -23,7 +23,12 @@ from collections.abc import Callable
 from datetime import datetime
 from pathlib import Path
 
-from btlang.cli.evolution_options import DEFAULTS, Stopper, add_population_options, population_overrides
+from btlang.cli.evolution_options import (
+    Stopper,
+    add_population_options,
+    base_config,
+    population_overrides,
+)
 from btlang.errors import BtlangError, UsageError
 from btlang.evolution.config import EAConfig
 from btlang.evolution.individual import Individual
@@ -56,7 +61,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _config(args: argparse.Namespace) -> EAConfig:
-    return DEFAULTS.with_overrides(
+    return base_config(args).with_overrides(
         islands=len(args.peers) + 1, real_swarm=False, **population_overrides(args))
 
 
@@ -148,10 +153,12 @@ def _open(args: argparse.Namespace):
         if args.out and Path(args.out) != Path(args.resume):
             raise UsageError("--resume DIR continues in DIR; do not give --out as well")
         changed = [n for n in ("pop", "elite", "seconds", "robots", "seed", "profile", "backend", "arch",
-                               "model")
+                               "model", "ea", "evaluations", "crn", "start", "p_replace", "p_crossover",
+                               "p_mutant", "fittest_min_evals", "rank")
                    if getattr(args, n) is not None]
         if changed:
-            raise UsageError(f"--resume keeps the run's settings; cannot change --{changed[0]}")
+            flag = "--" + changed[0].replace("_", "-")
+            raise UsageError(f"--resume keeps the run's settings; cannot change {flag}")
         index = 0 if args.island is None else args.island
         directory = island_dir(Path(args.resume), index)
         state = load_checkpoint(directory)
@@ -253,7 +260,7 @@ def _evaluator(config: EAConfig):
     try:
         from btlang.evolution.evaluator import SimulatorEvaluator
 
-        return SimulatorEvaluator(config, max_sims=config.pop)
+        return SimulatorEvaluator(config, max_sims=config.pop * config.evaluations)
     except ModuleNotFoundError as e:
         if e.name and e.name.startswith("runtime"):
             raise BtlangError(f"the swarm simulator is not available ({e.name} is missing)") from None

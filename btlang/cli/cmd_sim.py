@@ -22,7 +22,7 @@ import numpy as np
 from btlang.cli.cmd_check import load_program
 from btlang.errors import BtlangError, UsageError
 from btlang.stats import mean_ci95
-from runtime.config import PROFILES, SimConfig, load_model, randomised
+from runtime.config import PROFILES, STARTS, SimConfig, load_model, randomised
 
 
 def _positive_int(text: str) -> int:
@@ -71,7 +71,8 @@ def add_simulation_arguments(parser: argparse.ArgumentParser) -> None:
         help=f"physics profile (default {d.profile})",
     )
     parser.add_argument(
-        "--start", choices=("random", "left"), default=d.start, help="robot start poses (default random)"
+        "--start", choices=STARTS, default=d.start,
+        help="robot start poses (default random; left: x < -0.6 m; mixed: either, half the scenarios each)"
     )
     parser.add_argument(
         "--backend",

@@ -11,9 +11,9 @@ import argparse
 import signal
 import sys
 
-from btlang.evolution.config import EAConfig
+from btlang.evolution.config import EA_PRESETS, STARTS, EAConfig
 
-DEFAULTS = EAConfig()
+DEFAULTS = EAConfig.preset("default")
 
 
 def add_population_options(p: argparse.ArgumentParser, per: str = "") -> None:
@@ -26,6 +26,31 @@ def add_population_options(p: argparse.ArgumentParser, per: str = "") -> None:
     length.add_argument("--minutes", type=float,
                         help=f"experiment minutes at {d.seconds_per_generation}s a generation "
                         f"(default {d.minutes:g})")
+    p.add_argument("--ea", choices=sorted(EA_PRESETS),
+                   help="the EA: default (btlang's, docs/evolution.md) or paper (the paper's algorithm "
+                        "unchanged); the options below change single settings on top")
+    p.add_argument("--evaluations", type=int, metavar="K",
+                   help=f"simulations of every individual per generation (default {d.evaluations})")
+    crn = p.add_mutually_exclusive_group()
+    crn.add_argument("--crn", dest="crn", action="store_true", default=None,
+                     help="common random numbers: an island's individuals share a generation's scenarios")
+    crn.add_argument("--no-crn", dest="crn", action="store_false", help="every slot its own scenario")
+    p.add_argument("--start", choices=STARTS,
+                   help=f"robots' start in evaluations (default {d.start}; left: x < -0.6 m, the in-swarm "
+                        "protocol; mixed: either, half the scenarios each)")
+    p.add_argument("--p-replace", type=float, metavar="P",
+                   help=f"chance that a non-elite slot gets a new individual (default {d.p_replace})")
+    p.add_argument("--p-crossover", type=float, metavar="P",
+                   help=f"share of new individuals made by crossover (default {d.p_crossover})")
+    p.add_argument("--p-mutant", type=float, metavar="P",
+                   help=f"share made by subtree mutation of a tournament winner (default {d.p_mutant}; "
+                        "the rest are random trees)")
+    p.add_argument("--fittest-min-evals", type=int, metavar="M",
+                   help=f"the fittest is the best 95%% lower bound among individuals with at least M "
+                        f"evaluations; 1: the first by mean (default {d.fittest_min_evals})")
+    p.add_argument("--rank", choices=("mean", "lcb"),
+                   help=f"how an island ranks its population: by mean fitness, or by the 95%% lower bound "
+                        f"(one evaluation counts half) (default {d.rank})")
     p.add_argument("--seconds", type=float, help=f"simulated seconds per evaluation (default {d.seconds})")
     p.add_argument("--robots", type=int, help=f"robots per swarm (default {d.robots})")
     p.add_argument("--seed", type=int, help=f"run seed, shared by all islands of a run (default {d.seed})")
@@ -39,6 +64,11 @@ def add_population_options(p: argparse.ArgumentParser, per: str = "") -> None:
     p.add_argument("--randomise", action="store_true",
                    help="domain randomisation: every scenario draws its friction, floor friction, wheel "
                         "noise and latency within documented ranges (kept for --resume)")
+
+
+def base_config(args: argparse.Namespace) -> EAConfig:
+    """The preset named by --ea (default: "default")."""
+    return EAConfig.preset(args.ea or "default")
 
 
 def population_overrides(args: argparse.Namespace) -> dict:
@@ -60,6 +90,9 @@ def population_overrides(args: argparse.Namespace) -> dict:
     if pop is not None:
         migrants = min(DEFAULTS.migrants, max(1, pop - (elite or 1)))
     return dict(
+        evaluations=args.evaluations, crn=args.crn, start=args.start, p_replace=args.p_replace,
+        p_crossover=args.p_crossover, p_mutant=args.p_mutant, fittest_min_evals=args.fittest_min_evals,
+        rank=args.rank,
         pop=pop, elite=elite, migrants=migrants, generations=args.generations, minutes=args.minutes,
         seconds=args.seconds, robots=args.robots, seed=args.seed, profile=args.profile,
         backend=args.backend, arch=args.arch, model=model,

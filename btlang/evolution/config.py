@@ -19,6 +19,20 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from btlang.config import DEFAULT_CONTROLLER
 from btlang.errors import BtlangError
 
+STARTS = ("random", "left", "mixed")
+
+# The EAs a run can start from (btc evolve --ea NAME): the field values that differ from
+# the dataclass's, which are the paper's. "default" is btlang's EA, each change kept because
+# benchmarks/evolution.py showed it raises the fresh fitness of the champion
+# (docs/evolution.md, docs/benchmarks.md).
+EA_PRESETS: dict[str, dict] = {
+    "paper": {},
+    # Every non-elite slot is refilled each generation (the paper keeps 75% of them unchanged),
+    # and 40% of the new individuals are mutants of a tournament winner (the paper: half
+    # crossovers, half random trees; here 50% crossovers, 40% mutants, 10% random trees).
+    "default": {"p_replace": 1.0, "p_mutant": 0.4},
+}
+
 
 @dataclass(frozen=True)
 class EAConfig:
@@ -36,6 +50,9 @@ class EAConfig:
     p_mutparam: float = 0.05  # passed to btlang.gp.mutate_params as its p
     p_mutpoint: float = 0.05  # passed to btlang.gp.mutate_point as its p
     p_mutsubtree: float = 0.05  # probability that a replacement gets btlang.gp.mutate_subtree
+    # A replacement is a crossover with p_crossover, else a mutant (a copy of one tournament
+    # winner with a subtree mutation) with p_mutant, else a random tree (paper: no mutants).
+    p_mutant: float = 0.0
     subtree_depth: int = 4  # max depth of a subtree grown by subtree mutation
     tournament: int = 3  # modified tournament size (compares the 95% lower-confidence fitness)
     lcb_z: float = 1.96  # z of the lower-confidence bound mean - z*sqrt(var/n)
@@ -44,7 +61,22 @@ class EAConfig:
     # --- migration ---------------------------------------------------------------------
     migrants: int = 8  # the 8 least fit are replaced by the 8 fittest heard
     migrant_memory: int = 8  # most recent individuals kept per source island
-    # --- one evaluation ----------------------------------------------------------------
+    # --- evaluations -------------------------------------------------------------------
+    # Which preset the other fields started from ("paper" or "default", EA_PRESETS); the
+    # fields themselves decide what runs.
+    ea: str = "paper"
+    evaluations: int = 1  # simulations of every individual per generation
+    # Common random numbers: every individual of an island meets the same scenarios in a
+    # generation (paper: each slot its own scenario).
+    crn: bool = False
+    start: str = "random"  # robots' start in evaluations: random | left | mixed (runtime.scenario)
+    # "The fittest" (broadcast, real swarm, champion, best.bt without a fresh step): with 1,
+    # the first by mean (paper); with m > 1, the highest 95% lower bound among individuals
+    # with at least m evaluations (the first by mean when none has m yet).
+    fittest_min_evals: int = 1
+    # How an island ranks its population (the elite, "the fittest", who migration replaces):
+    # "mean" (paper) or "lcb", the tournament's 95% lower bound (one evaluation counts half).
+    rank: str = "mean"
     robots: int = 9
     seconds: float = 60.0  # simulated time per evaluation
     profile: str = "fast"
@@ -85,8 +117,14 @@ class EAConfig:
             (self.minutes > 0, "minutes must be positive"),
             (self.seconds_per_generation > 0, "seconds_per_generation must be positive"),
             (self.swap_every > 0, "swap_every must be positive"),
+            (self.p_crossover + self.p_mutant <= 1.0 + 1e-12, "p_crossover + p_mutant must be at most 1"),
+            (self.ea in EA_PRESETS, f"ea must be one of {', '.join(EA_PRESETS)}"),
+            (1 <= self.evaluations <= 64, "evaluations must be in 1..64"),
+            (self.start in STARTS, f"start must be one of {', '.join(STARTS)}"),
+            (self.fittest_min_evals >= 1, "fittest_min_evals must be at least 1"),
+            (self.rank in ("mean", "lcb"), "rank must be 'mean' or 'lcb'"),
         ]
-        for p in ("p_replace", "p_crossover", "p_mutparam", "p_mutpoint", "p_mutsubtree"):
+        for p in ("p_replace", "p_crossover", "p_mutparam", "p_mutpoint", "p_mutsubtree", "p_mutant"):
             checks.append((0.0 <= getattr(self, p) <= 1.0, f"{p} must be in [0, 1]"))
         for ok, message in checks:
             if not ok:
@@ -103,6 +141,11 @@ class EAConfig:
             return self.generations
         return math.ceil(self.minutes * 60.0 / self.seconds_per_generation - 1e-9)
 
+    @property
+    def batch(self) -> int:
+        """Simulations of one generation of this process's islands (one simulator launch)."""
+        return self.islands * self.pop * self.evaluations
+
     def to_dict(self) -> dict:
         return asdict(self)
 
@@ -110,6 +153,13 @@ class EAConfig:
     def from_dict(cls, data: dict) -> EAConfig:
         known = {f.name for f in fields(cls)}
         return cls(**{k: v for k, v in data.items() if k in known})
+
+    @classmethod
+    def preset(cls, name: str, **changes) -> EAConfig:
+        """The named preset (``EA_PRESETS``) with ``changes`` on top (``None`` values ignored)."""
+        if name not in EA_PRESETS:
+            raise BtlangError(f"unknown EA {name!r}; choose one of {', '.join(EA_PRESETS)}")
+        return cls(ea=name, **EA_PRESETS[name]).with_overrides(**changes)
 
     def with_overrides(self, **changes) -> EAConfig:
         """A copy with the given fields changed; ``None`` values are ignored."""

@@ -28,8 +28,8 @@ class SimulatorEvaluator:
 
         self.config = config
         self.max_sims = int(max_sims)
-        self.sim_config = SimConfig(robots=config.robots, seconds=config.seconds,
-                                    profile=config.profile).with_model(config.model)
+        self.sim_config = SimConfig(robots=config.robots, seconds=config.seconds, profile=config.profile,
+                                    start=config.start).with_model(config.model)
         self.simulator = Simulator(self.sim_config, self.max_sims, backend=config.backend, arch=config.arch)
         # The derating's budget: EAConfig.budget, unless the model sets the controller's
         # memory_budget_nodes (the size limit of evolved trees stays EAConfig.size_limit).

@@ -22,7 +22,7 @@ interval and the start distribution. This module computes it for a run's candida
   (no size derating), mean, sample std and the t-interval half-width
   (``btlang.stats.mean_ci95``);
 - all candidates' ``n`` scenarios go through ONE ``Simulator`` in batches of its
-  ``max_sims`` (the EA's ``islands * pop``, so ``btc evolve`` reuses its compiled module);
+  ``max_sims`` (the EA's ``batch``, so ``btc evolve`` reuses its compiled module);
 - **racing**: a run can have a thousand candidates (the paper's defaults: 9 x 64 elites and
   9 x 84 champions), so with more than ``FINALISTS`` (16) every candidate is first screened on
   ``SCREEN`` (32) scenarios of its own, and only the 16 best go on to the full ``n``.
@@ -151,7 +151,7 @@ def simulator_simulate(config: EAConfig, start: str = "random", max_sims: int | 
 
     sim_config = SimConfig(robots=config.robots, seconds=config.seconds, profile=config.profile,
                            start=start).with_model(config.model)
-    cap = int(max_sims or config.islands * config.pop)
+    cap = int(max_sims or config.batch)
     simulator = Simulator(sim_config, cap, backend=config.backend, arch=config.arch)
 
     def simulate(trees: list[Node], scenarios: np.ndarray, seed: int) -> np.ndarray:

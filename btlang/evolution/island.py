@@ -34,7 +34,7 @@ from btlang.evolution.config import EAConfig
 from btlang.evolution.individual import Individual, make_id, tree_text
 from btlang.evolution.operators import Operators, gp_operators
 from btlang.evolution.scenarios import scenario_ids
-from btlang.evolution.selection import ranked, tournament
+from btlang.evolution.selection import fittest, ranked, tournament
 from btlang.parser import parse
 
 Evaluate = Callable[[list[Node], np.ndarray], np.ndarray]
@@ -96,29 +96,43 @@ class Island:
         return self._evaluated_best or self.best
 
     def trees(self) -> list[Node]:
-        return [ind.tree for ind in self.population]
+        """The trees to simulate this generation: each individual's ``evaluations`` times in a row."""
+        k = self.config.evaluations
+        return [ind.tree for ind in self.population for _ in range(k)]
 
     def scenario_ids(self) -> np.ndarray:
-        return scenario_ids(self.seed, self.index, self.generation, len(self.population))
+        """One scenario id per entry of ``trees()``: slot ``i * evaluations + k``, or with common
+        random numbers (``crn``) slot ``k`` for every individual."""
+        k, n = self.config.evaluations, len(self.population)
+        if self.config.crn:
+            return np.tile(scenario_ids(self.seed, self.index, self.generation, k), n)
+        return scenario_ids(self.seed, self.index, self.generation, n * k)
+
+    def fittest(self) -> Individual:
+        """The island's fittest (``EAConfig.fittest_min_evals``): the first by mean, or the best
+        95% lower bound among individuals evaluated at least that often."""
+        return fittest(self.population, self.config.fittest_min_evals, self.config.lcb_z)
 
     # --- 1. evaluation ------------------------------------------------------------------
     def record_fitness(self, fitness: Sequence[float] | np.ndarray) -> None:
         values = np.asarray(fitness, dtype=np.float64)
-        if values.shape != (len(self.population),):
+        k = self.config.evaluations
+        if values.shape != (len(self.population) * k,):
             raise ValueError(f"island {self.index}: {values.shape} fitness values for "
-                             f"{len(self.population)} individuals")
-        for ind, f in zip(self.population, values, strict=True):
-            ind.add_evaluation(float(f))
+                             f"{len(self.population)} individuals x {k} evaluations")
+        for ind, row in zip(self.population, values.reshape(-1, k), strict=True):
+            for f in row:
+                ind.add_evaluation(float(f))
         self._last_fresh = values
-        self.population = ranked(self.population)
-        self._evaluated_best = self.population[0]
+        self.population = ranked(self.population, self.config.rank, self.config.lcb_z)
+        self._evaluated_best = self.fittest()
 
     # --- 2. broadcast and hear ------------------------------------------------------------
     def broadcast(self):
         """The fittest individual as a ``Migrant`` (what this island publishes)."""
         from btlang.evolution.transport import Migrant
 
-        b = self.best
+        b = self.fittest()
         return Migrant(source_island=self.index, id=b.id, tree_text=tree_text(b.tree), n_evals=b.n_evals,
                        mean=b.mean, var=b.var, generation=self.generation)
 
@@ -151,7 +165,7 @@ class Island:
             ind = self._new(parse(m.tree_text, "<migrant>"), (int(m.id),), "migrant")
             ind.n_evals, ind.mean, ind.var = int(m.n_evals), float(m.mean), float(m.var)
             arrivals.append(ind)
-        self.population = ranked(keep + arrivals)
+        self.population = ranked(keep + arrivals, self.config.rank, self.config.lcb_z)
         return chosen
 
     def report(self, migrants_in: list) -> GenerationReport:
@@ -178,11 +192,16 @@ class Island:
 
     def _replacement(self, elite: list[Individual]) -> Individual:
         cfg, rng, ops = self.config, self.rng, self.ops
-        if elite and rng.random() < cfg.p_crossover:
+        draw = rng.random()
+        parents: tuple[int, ...]
+        if draw < cfg.p_crossover:
             a = tournament(rng, elite, cfg.tournament, cfg.lcb_z)
             b = tournament(rng, elite, cfg.tournament, cfg.lcb_z)
             tree, tags = ops.crossover(rng, a.tree, b.tree), ["crossover"]
-            parents: tuple[int, ...] = (a.id, b.id)
+            parents = (a.id, b.id)
+        elif draw < cfg.p_crossover + cfg.p_mutant:
+            a = tournament(rng, elite, cfg.tournament, cfg.lcb_z)
+            tree, tags, parents = ops.mutsubtree(rng, a.tree), ["mutant"], (a.id,)
         else:
             tree, parents, tags = ops.random(rng), (), ["random"]
         for name, mutate in (("mutparam", ops.mutparam), ("mutpoint", ops.mutpoint)):

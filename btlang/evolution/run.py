@@ -192,7 +192,7 @@ class Evolution:
         fitness = np.asarray(self.evaluate(trees, scenarios), dtype=np.float64)
         lo = 0
         for isl in self.islands:
-            n = len(isl.population)
+            n = len(isl.population) * cfg.evaluations
             isl.record_fitness(fitness[lo: lo + n])
             lo += n
         for isl, tr in zip(self.islands, self.transports, strict=True):
@@ -213,7 +213,7 @@ class Evolution:
         segments = []
         for t in self._starts:
             if t_before < t <= t_now and self.real_swarm is not None:
-                seg = self.real_swarm.run_segment(t, [isl.best.tree for isl in self.islands])
+                seg = self.real_swarm.run_segment(t, [isl.fittest().tree for isl in self.islands])
                 segments.append(seg)
                 if self.store is not None:
                     self.store.record_segment(seg.segment, seg.t_start, seg.t_end, seg.f_real, seg.trees,
@@ -263,11 +263,13 @@ class Evolution:
     # --- results ----------------------------------------------------------------------------
     def fittest(self) -> Individual:
         """The overall result: across islands, the individual with the highest 95%
-        lower-confidence fitness (so a lucky single evaluation does not win)."""
+        lower-confidence fitness (so a lucky single evaluation does not win), among those
+        with at least ``fittest_min_evals`` evaluations when any has that many."""
         everyone = [ind for isl in self.islands for ind in isl.population if ind.n_evals > 0]
+        seasoned = [ind for ind in everyone if ind.n_evals >= self.config.fittest_min_evals]
         if not everyone:
             return self.islands[0].population[0]
-        return max(everyone, key=lambda i: (i.lcb95, i.mean, -i.id))
+        return max(seasoned or everyone, key=lambda i: (i.lcb95, i.mean, -i.id))
 
     @property
     def segments(self) -> list[Segment]:
@@ -308,7 +310,7 @@ def saved_network(out_dir) -> dict | None:
 def _default_evaluator(config: EAConfig) -> Evaluate:
     from btlang.evolution.evaluator import SimulatorEvaluator
 
-    return SimulatorEvaluator(config, max_sims=config.islands * config.pop)
+    return SimulatorEvaluator(config, max_sims=config.batch)
 
 
 def _real_swarm(config: EAConfig, store) -> RealSwarm | None:
