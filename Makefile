@@ -9,7 +9,7 @@ STAMP  := $(VENV)/.installed-stamp
 # (79 generations, 7 real-swarm segments), then the fresh step: about 2 minutes on 2 cores.
 EVOLVE_ARGS ?= --islands 6 --pop 128 --seed 1 --out runs/quickstart-$$(date +%Y%m%d-%H%M%S)
 
-.PHONY: evolve test lint bench clean
+.PHONY: evolve test lint bench mutate clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -35,5 +35,12 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/reducer.py
 	$(BIN)/python benchmarks/evolution.py
 
+# Mutation testing (slow, not in CI): the modules and tests named in pyproject.toml [tool.mutmut].
+mutate: $(STAMP)
+	$(BIN)/python -m pip install -q -e '.[test,dev,mutate]'
+	rm -rf mutants
+	$(BIN)/mutmut run || true
+	$(BIN)/mutmut results
+
 clean:
-	rm -rf $(VENV) .cache .pytest_cache .hypothesis
+	rm -rf $(VENV) .cache .pytest_cache .hypothesis mutants

@@ -12,8 +12,10 @@ x 256, 9 robots x 60 s, 84 generations, the real swarm on), then measures:
   under ``MEASURE_SEED``, which neither the EA nor the fresh step ever simulates;
 - **real swarm**: f_real per segment, the paper's Table 2 layout (paper, mean of 9 runs:
   0.019 0.038 0.055 0.060 0.067 0.078 0.085);
-- **r(elite)**: the Pearson correlation between the recorded EA mean and the fresh mean (over
-  ``--elite-runs`` held-out runs each) across the final elites of all islands.
+- **r(elite)**: the Pearson correlation between the recorded EA mean (f_evo: with the size
+  derating and the no-motion penalty, as the EA ranks) and the fresh mean (f_raw over
+  ``--elite-runs`` held-out runs each) across the final elites of all islands (each island's
+  ``elite`` best by the EA's lower bound, as the fresh step's candidates).
 
 Prints a table (markdown) and writes ``benchmarks/results/evolution.json``; every run
 directory stays under ``--work`` for ``btc runs show``. The README's main job, for example:

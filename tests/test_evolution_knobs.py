@@ -4,6 +4,8 @@ several evaluations per generation, common random numbers, mutants, the definiti
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -230,3 +232,100 @@ def test_an_island_ranked_by_lcb_keeps_its_population_in_that_order():
         assert bounds == sorted(bounds, reverse=True)
         assert island.fittest() is island.population[0]
         island.breed()
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.integers(0, 6), max_size=40), st.integers(1, 9), st.integers(1, 5))
+def test_batches_respect_both_capacities_and_stay_in_order(labels, max_sims, max_trees):
+    from btlang.evolution.evaluator import batches
+
+    trees = [parse(f"(repeat {k + 1} success)") for k in labels]  # equal labels: equal trees
+    spans = list(batches(trees, max_sims, max_trees))
+    assert [i for lo, hi in spans for i in range(lo, hi)] == list(range(len(trees)))
+    for lo, hi in spans:
+        assert 1 <= hi - lo <= max_sims and len(set(trees[lo:hi])) <= max_trees
+        if hi < len(trees):  # greedy: the next tree would break a capacity
+            full = len(set(trees[lo:hi])) == max_trees and trees[hi] not in trees[lo:hi]
+            assert hi - lo == max_sims or full
+
+
+def test_the_tournament_takes_the_best_lower_bound_wherever_it_is_drawn():
+    from btlang.evolution.selection import tournament
+
+    best = Individual(7, (), "init", LEAF, n_evals=9, mean=0.4, var=0.001)
+    others = [Individual(i, (), "init", LEAF, n_evals=9, mean=0.2, var=0.001) for i in range(1, 6)]
+    rng = np.random.default_rng(3)
+    for candidates in ([best, *others], [*others, best], [others[0], best, *others[1:]]):
+        wins = [tournament(rng, candidates, size=len(candidates) * 8) for _ in range(30)]
+        assert all(w is best for w in wins)  # 48 draws of 6: best is drawn, and it must win
+
+
+def test_overall_fittest_honours_the_minimum_and_needs_an_evaluation():
+    from btlang.evolution.selection import overall_fittest
+
+    lucky = Individual(1, (), "init", LEAF, n_evals=2, mean=0.5, var=0.0001)
+    steady = Individual(2, (), "init", LEAF, n_evals=6, mean=0.3, var=0.001)
+    never = Individual(3, (), "init", LEAF)
+    assert overall_fittest([lucky, steady, never], 1) is lucky
+    assert overall_fittest([lucky, steady, never], 3) is steady
+    assert overall_fittest([lucky, never], 3) is lucky  # none has 3: every evaluated one counts
+    assert overall_fittest([never], 1) is None
+
+
+# --- edges that mutation testing found unchecked (docs/testing.md) --------------------------
+def test_lcb_ranking_breaks_ties_by_mean_then_evaluations_then_id():
+    a = Individual(5, (), "init", LEAF, n_evals=4, mean=0.3, var=0.0)  # bound 0.3
+    b = Individual(6, (), "init", LEAF, n_evals=1, mean=0.6)  # bound 0.3 (half), higher mean
+    c = Individual(7, (), "init", LEAF, n_evals=9, mean=0.3, var=0.0)  # bound 0.3, more evaluations
+    d = Individual(4, (), "init", LEAF, n_evals=9, mean=0.3, var=0.0)  # as c, smaller id
+    assert [i.id for i in ranked([a, b, c, d], by="lcb")] == [6, 4, 7, 5]
+    assert [i.id for i in ranked([a, b, c, d], by="lcb", z=3.0)] == [6, 4, 7, 5]  # var 0: z is moot
+    noisy = Individual(8, (), "init", LEAF, n_evals=4, mean=0.5, var=0.04)  # bound 0.5 - z*0.1
+    assert ranked([noisy, a], by="lcb")[0] is noisy  # z = 1.96: 0.304 > 0.3
+    assert ranked([noisy, a], by="lcb", z=2.5)[0] is a  # z = 2.5: 0.25 < 0.3
+
+
+def test_tournament_ties_go_to_the_better_ranked_candidate():
+    from btlang.evolution.selection import tournament
+
+    twins = [Individual(i, (), "init", LEAF, n_evals=4, mean=0.3, var=0.01) for i in range(4)]
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        assert tournament(rng, twins, size=40) is twins[0]
+
+
+def test_overall_fittest_counts_single_evaluations_and_exact_minimums_and_breaks_ties_by_id():
+    from btlang.evolution.selection import overall_fittest
+
+    one = Individual(3, (), "init", LEAF, n_evals=1, mean=0.4)
+    assert overall_fittest([one], 1) is one
+    exactly = Individual(4, (), "init", LEAF, n_evals=3, mean=0.2, var=0.0)
+    assert overall_fittest([one, exactly], 3) is exactly
+    x, y = (Individual(i, (), "init", LEAF, n_evals=3, mean=0.2, var=0.0) for i in (9, 2))
+    assert overall_fittest([x, y], 1) is y
+
+
+def test_lower_confidence_edges():
+    assert lower_confidence(0, 0.0, 0.0) == -math.inf
+    assert lower_confidence(0, None, None) == -math.inf
+    assert lower_confidence(4, 0.3, 0.0) == 0.3  # no spread: the mean
+    assert lower_confidence(4, 0.3, None) == 0.3
+    ind = Individual(1, (), "init", LEAF, n_evals=4, mean=0.3, var=0.04)
+    assert ind.lower_confidence() == pytest.approx(0.3 - 1.96 * 0.1)
+    assert ind.lower_confidence(3.0) == pytest.approx(0.3 - 3.0 * 0.1)
+
+
+def test_one_evaluation_has_no_variance_and_a_checkpoint_round_trip_keeps_everything():
+    ind = Individual(12, (3, 4), "crossover+mutparam", parse("(seq bfront (movcv vgoal 1 20))"), born=7)
+    ind.add_evaluation(0.25)
+    assert ind.var == 0.0 and ind.n_evals == 1 and ind.mean == 0.25
+    ind.add_evaluation(0.35)
+    back = Individual.from_json(ind.to_json())
+    assert back == ind and back.born == 7
+
+
+def test_a_corrupt_checkpoint_tree_is_named_as_such():
+    data = Individual(1, (), "init", LEAF).to_json()
+    data["tree"] = "(seq bfront"
+    with pytest.raises(BtlangError, match=r"^<checkpoint>:1:"):
+        Individual.from_json(data)

@@ -88,7 +88,7 @@ def _check_simulation(config: EAConfig) -> None:
     """Reject bad simulator settings before anything is written (BtlangError)."""
     from runtime.config import SimConfig
 
-    for profile, start in ((config.profile, "random"), (config.real_profile, config.real_start)):
+    for profile, start in ((config.profile, config.start), (config.real_profile, config.real_start)):
         sim = SimConfig(robots=config.robots, seconds=config.seconds, profile=profile,
                         start=start).with_model(config.model)
         sim.physics  # noqa: B018 (validates the profile name)

@@ -89,7 +89,7 @@ class IslandRun:
         start = time.perf_counter()
         report = self.island.step(self.evaluate, self.transport)
         wall = time.perf_counter() - start
-        n = len(report.population)
+        n = len(report.population) * self.config.evaluations  # simulations run
         stats = dict(report.stats, best_fitness=report.best.mean, wall_time=wall,
                      sims_per_s=n / wall if wall > 0 else 0.0)
         self.store.record_generation(self.island.index, report.generation, report.population, report.best.id,
@@ -106,11 +106,11 @@ class IslandRun:
                 progress(report, wall)
 
     def fittest(self) -> Individual:
-        """Highest 95% lower-confidence fitness, as ``btc evolve`` picks its result."""
-        evaluated = [ind for ind in self.island.population if ind.n_evals > 0]
-        if not evaluated:
-            return self.island.population[0]
-        return max(evaluated, key=lambda i: (i.lcb95, i.mean, -i.id))
+        """The run's result as ``btc evolve`` picks it (``overall_fittest``)."""
+        from btlang.evolution.selection import overall_fittest
+
+        best = overall_fittest(self.island.population, self.config.fittest_min_evals)
+        return best if best is not None else self.island.population[0]
 
     def checkpoint(self) -> None:
         from btlang.evolution.run import write_atomic
@@ -139,7 +139,8 @@ def _progress_line(run: IslandRun, report, wall: float) -> str:
     return (f"island {report.island} gen {report.generation + 1:>3}/{total}  "
             f"mean {report.mean_fitness:+.3f}  "
             f"best {report.best.mean:+.3f}  migrants in {len(report.migrants_in)}  heard {heard} "
-            f"from {len(run.island.heard)} islands  {len(report.population) / max(wall, 1e-9):7.0f} sims/s  "
+            f"from {len(run.island.heard)} islands  "
+            f"{len(report.population) * run.config.evaluations / max(wall, 1e-9):7.0f} sims/s  "
             f"{wall:5.1f}s")
 
 
@@ -156,6 +157,8 @@ def _open(args: argparse.Namespace):
                                "model", "ea", "evaluations", "crn", "start", "p_replace", "p_crossover",
                                "p_mutant", "fittest_min_evals", "rank")
                    if getattr(args, n) is not None]
+        if getattr(args, "randomise", False):
+            changed.append("randomise")
         if changed:
             flag = "--" + changed[0].replace("_", "-")
             raise UsageError(f"--resume keeps the run's settings; cannot change {flag}")

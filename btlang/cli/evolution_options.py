@@ -41,7 +41,8 @@ def add_population_options(p: argparse.ArgumentParser, per: str = "") -> None:
     p.add_argument("--p-replace", type=float, metavar="P",
                    help=f"chance that a non-elite slot gets a new individual (default {d.p_replace})")
     p.add_argument("--p-crossover", type=float, metavar="P",
-                   help=f"share of new individuals made by crossover (default {d.p_crossover})")
+                   help=f"share of new individuals made by crossover (default {d.p_crossover}; with "
+                        "--p-mutant at most 1 together)")
     p.add_argument("--p-mutant", type=float, metavar="P",
                    help=f"share made by subtree mutation of a tournament winner (default {d.p_mutant}; "
                         "the rest are random trees)")

@@ -117,7 +117,9 @@ class EAConfig:
             (self.minutes > 0, "minutes must be positive"),
             (self.seconds_per_generation > 0, "seconds_per_generation must be positive"),
             (self.swap_every > 0, "swap_every must be positive"),
-            (self.p_crossover + self.p_mutant <= 1.0 + 1e-12, "p_crossover + p_mutant must be at most 1"),
+            (self.p_crossover + self.p_mutant <= 1.0 + 1e-12,
+             f"p_crossover + p_mutant must be at most 1 (the rest are random trees), got "
+             f"{self.p_crossover:g} + {self.p_mutant:g}"),
             (self.ea in EA_PRESETS, f"ea must be one of {', '.join(EA_PRESETS)}"),
             (1 <= self.evaluations <= 64, "evaluations must be in 1..64"),
             (self.start in STARTS, f"start must be one of {', '.join(STARTS)}"),

@@ -21,6 +21,20 @@ from btlang.ast import Node, node_count, with_prefix
 from btlang.evolution.config import EAConfig
 
 
+def batches(trees: list[Node], max_sims: int, max_trees: int):
+    """(lo, hi) slices of ``trees`` in order, each at most ``max_sims`` long with at most
+    ``max_trees`` distinct trees (what one simulator launch holds)."""
+    lo = 0
+    while lo < len(trees):
+        hi = lo
+        seen: set[Node] = set()
+        while hi < len(trees) and hi - lo < max_sims and (trees[hi] in seen or len(seen) < max_trees):
+            seen.add(trees[hi])
+            hi += 1
+        yield lo, hi
+        lo = hi
+
+
 class SimulatorEvaluator:
     def __init__(self, config: EAConfig, max_sims: int):
         from runtime.config import SimConfig
@@ -30,7 +44,10 @@ class SimulatorEvaluator:
         self.max_sims = int(max_sims)
         self.sim_config = SimConfig(robots=config.robots, seconds=config.seconds, profile=config.profile,
                                     start=config.start).with_model(config.model)
-        self.simulator = Simulator(self.sim_config, self.max_sims, backend=config.backend, arch=config.arch)
+        # a batch never holds more distinct trees than individuals, whatever the evaluations per individual
+        trees = min(self.max_sims, config.islands * config.pop)
+        self.simulator = Simulator(self.sim_config, self.max_sims, backend=config.backend, arch=config.arch,
+                                   max_trees=trees)
         # The derating's budget: EAConfig.budget, unless the model sets the controller's
         # memory_budget_nodes (the size limit of evolved trees stays EAConfig.size_limit).
         controller = config.model.get("controller", {})
@@ -45,8 +62,7 @@ class SimulatorEvaluator:
         if len(trees) != len(scenarios):
             raise ValueError(f"{len(trees)} trees for {len(scenarios)} scenarios")
         out = np.empty(len(trees), dtype=np.float64)
-        for lo in range(0, len(trees), self.max_sims):
-            hi = min(lo + self.max_sims, len(trees))
+        for lo, hi in batches(trees, self.max_sims, self.simulator.max_trees):
             out[lo:hi] = self._batch(trees[lo:hi], scenarios[lo:hi], evo_fitness)
         return out
 

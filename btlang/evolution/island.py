@@ -2,17 +2,19 @@
 
 A generation of an island:
 
-1. every individual of the population gets one fresh evaluation (``record_fitness``,
-   scenarios from ``scenario_ids``), and the population is ranked by mean fitness;
+1. every individual of the population gets ``evaluations`` fresh evaluations (one in the
+   paper; ``record_fitness``, scenarios from ``scenario_ids``), and the population is ranked
+   by mean fitness (or by the lower bound, ``EAConfig.rank``);
 2. the fittest is broadcast (``broadcast``) and what other islands broadcast is heard
    (``hear``: the ``migrant_memory`` most recent per source island);
 3. ``migrate``: the ``migrants`` least fit are replaced by the fittest heard individuals
    not already present (same tree text), which arrive with their statistics;
 4. ``breed``: the ``elite`` fittest pass unchanged; every other slot keeps its individual
    unchanged or, with ``p_replace``, gets a new one: with ``p_crossover`` the crossover of
-   two elite parents from the modified tournament, else a random tree; then parameter,
-   point and subtree mutation. With the defaults 64 + 0.75*192 = 208 of 256 (81%) are
-   unchanged and are re-evaluated next generation.
+   two elite parents from the modified tournament, else with ``p_mutant`` a subtree mutant
+   of one, else a random tree; then parameter, point and subtree mutation. With the paper's
+   numbers 64 + 0.75*192 = 208 of 256 (81%) are unchanged and are re-evaluated next generation
+   (the default EA: only the 64 elite).
 
 ``step(evaluate, transport)`` runs all four for a stand-alone island; the in-process driver
 (``btlang.evolution.run``) calls the parts itself so that every island's evaluations go into
@@ -31,7 +33,7 @@ import numpy as np
 
 from btlang.ast import Node
 from btlang.evolution.config import EAConfig
-from btlang.evolution.individual import Individual, make_id, tree_text
+from btlang.evolution.individual import Individual, lower_confidence, make_id, tree_text
 from btlang.evolution.operators import Operators, gp_operators
 from btlang.evolution.scenarios import scenario_ids
 from btlang.evolution.selection import fittest, ranked, tournament
@@ -151,7 +153,12 @@ class Island:
                 latest[int(m.id)] = m  # a later copy carries more evaluations
         present = {tree_text(ind.tree) for ind in self.population}
         chosen: list = []
-        for m in sorted(latest.values(), key=lambda m: (-m.mean, -m.n_evals, m.id)):  # fittest first
+        def fitness(m) -> float:  # the island's ranking: mean, or the 95% lower bound
+            if self.config.rank == "lcb":
+                return lower_confidence(int(m.n_evals), float(m.mean), float(m.var), self.config.lcb_z)
+            return float(m.mean)
+
+        for m in sorted(latest.values(), key=lambda m: (-fitness(m), -m.n_evals, m.id)):  # fittest first
             if len(chosen) == self.config.migrants:
                 break
             if m.tree_text not in present:

@@ -39,6 +39,7 @@ from btlang.evolution.individual import Individual
 from btlang.evolution.island import Evaluate, GenerationReport, Island
 from btlang.evolution.operators import Operators
 from btlang.evolution.realswarm import RealSwarm, Segment, segment_starts
+from btlang.evolution.selection import overall_fittest
 from btlang.evolution.transport import Transport
 
 CHECKPOINT = "checkpoint.json"
@@ -265,11 +266,9 @@ class Evolution:
         """The overall result: across islands, the individual with the highest 95%
         lower-confidence fitness (so a lucky single evaluation does not win), among those
         with at least ``fittest_min_evals`` evaluations when any has that many."""
-        everyone = [ind for isl in self.islands for ind in isl.population if ind.n_evals > 0]
-        seasoned = [ind for ind in everyone if ind.n_evals >= self.config.fittest_min_evals]
-        if not everyone:
-            return self.islands[0].population[0]
-        return max(seasoned or everyone, key=lambda i: (i.lcb95, i.mean, -i.id))
+        best = overall_fittest([ind for isl in self.islands for ind in isl.population],
+                               self.config.fittest_min_evals)
+        return best if best is not None else self.islands[0].population[0]
 
     @property
     def segments(self) -> list[Segment]:

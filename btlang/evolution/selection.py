@@ -56,3 +56,15 @@ def fittest(population: Sequence[Individual], min_evals: int = 1, z: float = 1.9
         if seasoned:
             return max(seasoned, key=lambda p: (p[1].lower_confidence(z), -p[0]))[1]
     return population[0]
+
+
+def overall_fittest(individuals: Sequence[Individual], min_evals: int = 1) -> Individual | None:
+    """A run's result (``btc evolve`` and ``btc island``): the highest 95% lower-confidence
+    fitness among evaluated individuals with at least ``min_evals`` evaluations (all evaluated
+    ones when none has that many); ties: the higher mean, then the smaller id. None if none
+    was evaluated."""
+    evaluated = [ind for ind in individuals if ind.n_evals > 0]
+    seasoned = [ind for ind in evaluated if ind.n_evals >= min_evals]
+    if not evaluated:
+        return None
+    return max(seasoned or evaluated, key=lambda i: (i.lcb95, i.mean, -i.id))
