@@ -109,3 +109,34 @@ def test_hub_late_join_and_close():
     assert [m.id for m in b2.receive()] == [make_id(0, 3)]
     with pytest.raises(TransportError, match="closed"):
         b.publish(migrant(1, 0))
+
+
+# --- edges that mutation testing found unchecked (docs/testing.md) --------------------------
+def test_the_sender_tag_travels_and_is_ignored_by_the_receiver():
+    m = migrant(3, 7)
+    tagged = m.to_json("abc123")
+    assert json.loads(tagged)["sender"] == "abc123"
+    assert "sender" not in json.loads(m.to_json())
+    assert Migrant.from_json(tagged) == m
+
+
+def test_a_migrant_of_an_individual_keeps_its_statistics_and_tree():
+    ind = Individual(make_id(2, 5), (), "init", parse("(seq bfront (movcv vgoal 1 0))"), n_evals=4,
+                     mean=0.31, var=0.02)
+    m = Migrant.of(ind, 2, 9)
+    assert (m.source_island, m.id, m.n_evals, m.mean, m.var, m.generation) == (2, ind.id, 4, 0.31, 0.02, 9)
+    assert m.tree_text == tree_text(ind.tree)
+
+    class Stored:  # a store row: the tree as text
+        id, tree, n_evals, mean, var = make_id(2, 6), "(seq bleft success)", 1, 0.1, 0.0
+
+    assert Migrant.of(Stored(), 2, 1).tree_text == "(seq bleft success)"
+
+
+def test_unregistering_an_island_twice_or_never_registered_is_harmless():
+    hub = InProcessHub()
+    hub.register(1)
+    hub.unregister(1)
+    hub.unregister(1)
+    hub.unregister(42)
+    hub.register(1)  # the slot is free again
