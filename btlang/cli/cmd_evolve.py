@@ -42,6 +42,7 @@ from btlang.cli.evolution_options import (
     add_population_options,
     base_config,
     population_overrides,
+    refuse_changes_on_resume,
 )
 from btlang.errors import BtlangError, UsageError
 from btlang.evolution.config import EAConfig
@@ -266,16 +267,7 @@ def run(args: argparse.Namespace) -> int:
     if args.resume:
         if args.out and Path(args.out) != Path(args.resume):
             raise UsageError("--resume DIR continues in DIR; do not give --out as well")
-        changed = [name for name in ("islands", "island_offset", "pop", "elite", "seconds", "robots", "seed",
-                                     "profile", "backend", "arch", "swap_every", "real_swarm", "model", "ea",
-                                     "evaluations", "crn", "start", "p_replace", "p_crossover", "p_mutant",
-                                     "fittest_min_evals", "rank")
-                   if getattr(args, name) is not None]
-        if getattr(args, "randomise", False):
-            changed.append("randomise")
-        if changed:
-            flag = "--" + changed[0].replace("_", "-")
-            raise UsageError(f"--resume keeps the run's settings; cannot change {flag}")
+        refuse_changes_on_resume(args, also=("islands", "island_offset", "swap_every", "real_swarm"))
         out = Path(args.resume)
         network = _network(args, saved_network(out))
         store = RunStore.open(out)

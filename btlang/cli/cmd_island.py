@@ -28,6 +28,7 @@ from btlang.cli.evolution_options import (
     add_population_options,
     base_config,
     population_overrides,
+    refuse_changes_on_resume,
 )
 from btlang.errors import BtlangError, UsageError
 from btlang.evolution.config import EAConfig
@@ -153,15 +154,7 @@ def _open(args: argparse.Namespace):
     if args.resume:
         if args.out and Path(args.out) != Path(args.resume):
             raise UsageError("--resume DIR continues in DIR; do not give --out as well")
-        changed = [n for n in ("pop", "elite", "seconds", "robots", "seed", "profile", "backend", "arch",
-                               "model", "ea", "evaluations", "crn", "start", "p_replace", "p_crossover",
-                               "p_mutant", "fittest_min_evals", "rank")
-                   if getattr(args, n) is not None]
-        if getattr(args, "randomise", False):
-            changed.append("randomise")
-        if changed:
-            flag = "--" + changed[0].replace("_", "-")
-            raise UsageError(f"--resume keeps the run's settings; cannot change {flag}")
+        refuse_changes_on_resume(args)
         index = 0 if args.island is None else args.island
         directory = island_dir(Path(args.resume), index)
         state = load_checkpoint(directory)

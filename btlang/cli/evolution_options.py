@@ -11,7 +11,8 @@ import argparse
 import signal
 import sys
 
-from btlang.evolution.config import EA_PRESETS, STARTS, EAConfig
+from btlang.errors import UsageError
+from btlang.evolution.config import EA_PRESETS, RANKINGS, STARTS, EAConfig
 
 DEFAULTS = EAConfig.preset("default")
 
@@ -49,7 +50,7 @@ def add_population_options(p: argparse.ArgumentParser, per: str = "") -> None:
     p.add_argument("--fittest-min-evals", type=int, metavar="M",
                    help=f"the fittest is the best 95%% lower bound among individuals with at least M "
                         f"evaluations; 1: the first by mean (default {d.fittest_min_evals})")
-    p.add_argument("--rank", choices=("mean", "lcb"),
+    p.add_argument("--rank", choices=RANKINGS,
                    help=f"how an island ranks its population: by mean fitness, or by the 95%% lower bound "
                         f"(one evaluation counts half) (default {d.rank})")
     p.add_argument("--seconds", type=float, help=f"simulated seconds per evaluation (default {d.seconds})")
@@ -65,6 +66,23 @@ def add_population_options(p: argparse.ArgumentParser, per: str = "") -> None:
     p.add_argument("--randomise", action="store_true",
                    help="domain randomisation: every scenario draws its friction, floor friction, wheel "
                         "noise and latency within documented ranges (kept for --resume)")
+
+
+# The options of add_population_options that a resumed run keeps from its checkpoint.
+KEPT_ON_RESUME = ("pop", "elite", "seconds", "robots", "seed", "profile", "backend", "arch", "model", "ea",
+                  "evaluations", "crn", "start", "p_replace", "p_crossover", "p_mutant", "fittest_min_evals",
+                  "rank")
+
+
+def refuse_changes_on_resume(args: argparse.Namespace, also: tuple[str, ...] = ()) -> None:
+    """UsageError naming the first given option (``also``, then ``KEPT_ON_RESUME``, then
+    --randomise) that --resume cannot change."""
+    changed = [name for name in also + KEPT_ON_RESUME if getattr(args, name) is not None]
+    if getattr(args, "randomise", False):
+        changed.append("randomise")
+    if changed:
+        flag = "--" + changed[0].replace("_", "-")
+        raise UsageError(f"--resume keeps the run's settings; cannot change {flag}")
 
 
 def base_config(args: argparse.Namespace) -> EAConfig:

@@ -20,6 +20,7 @@ from btlang.config import DEFAULT_CONTROLLER
 from btlang.errors import BtlangError
 
 STARTS = ("random", "left", "mixed")
+RANKINGS = ("mean", "lcb")  # btlang.evolution.selection.ranked
 
 # The EAs a run can start from (btc evolve --ea NAME): the field values that differ from
 # the dataclass's, which are the paper's. "default" is btlang's EA, each change kept because
@@ -124,7 +125,7 @@ class EAConfig:
             (1 <= self.evaluations <= 64, "evaluations must be in 1..64"),
             (self.start in STARTS, f"start must be one of {', '.join(STARTS)}"),
             (self.fittest_min_evals >= 1, "fittest_min_evals must be at least 1"),
-            (self.rank in ("mean", "lcb"), "rank must be 'mean' or 'lcb'"),
+            (self.rank in RANKINGS, f"rank must be one of {', '.join(RANKINGS)}"),
         ]
         for p in ("p_replace", "p_crossover", "p_mutparam", "p_mutpoint", "p_mutsubtree", "p_mutant"):
             checks.append((0.0 <= getattr(self, p) <= 1.0, f"{p} must be in [0, 1]"))

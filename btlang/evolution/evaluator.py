@@ -35,19 +35,25 @@ def batches(trees: list[Node], max_sims: int, max_trees: int):
         lo = hi
 
 
+def run_simulator(config: EAConfig, max_sims: int, start: str):
+    """A ``Simulator`` with the run's robots, seconds, profile, model, backend and arch, for
+    ``max_sims`` simulations of at most ``islands * pop`` distinct trees (a generation never
+    holds more, whatever the evaluations per individual). The EA's evaluator and the fresh step
+    build theirs here, so that with the same ``max_sims`` they share one compiled module."""
+    from runtime.config import SimConfig
+    from runtime.simulator import Simulator
+
+    sim_config = SimConfig(robots=config.robots, seconds=config.seconds, profile=config.profile,
+                           start=start).with_model(config.model)
+    return Simulator(sim_config, max_sims, backend=config.backend, arch=config.arch,
+                     max_trees=min(max_sims, config.islands * config.pop))
+
+
 class SimulatorEvaluator:
     def __init__(self, config: EAConfig, max_sims: int):
-        from runtime.config import SimConfig
-        from runtime.simulator import Simulator
-
         self.config = config
         self.max_sims = int(max_sims)
-        self.sim_config = SimConfig(robots=config.robots, seconds=config.seconds, profile=config.profile,
-                                    start=config.start).with_model(config.model)
-        # a batch never holds more distinct trees than individuals, whatever the evaluations per individual
-        trees = min(self.max_sims, config.islands * config.pop)
-        self.simulator = Simulator(self.sim_config, self.max_sims, backend=config.backend, arch=config.arch,
-                                   max_trees=trees)
+        self.simulator = run_simulator(config, self.max_sims, config.start)
         # The derating's budget: EAConfig.budget, unless the model sets the controller's
         # memory_budget_nodes (the size limit of evolved trees stays EAConfig.size_limit).
         controller = config.model.get("controller", {})

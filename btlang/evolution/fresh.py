@@ -146,22 +146,17 @@ def candidates(store, config: EAConfig) -> list[Candidate]:
 
 def simulator_simulate(config: EAConfig, start: str = "random", max_sims: int | None = None) -> Simulate:
     """``simulate`` on one ``Simulator`` with the run's settings (f_raw of prefixed trees)."""
-    from btlang.evolution.evaluator import batches
-    from runtime.config import SimConfig
-    from runtime.simulator import Simulator
+    from btlang.evolution.evaluator import batches, run_simulator
 
-    sim_config = SimConfig(robots=config.robots, seconds=config.seconds, profile=config.profile,
-                           start=start).with_model(config.model)
     cap = int(max_sims or config.batch)
-    tree_cap = min(cap, config.islands * config.pop)  # as the EA's evaluator: one compiled module
-    simulator = Simulator(sim_config, cap, backend=config.backend, arch=config.arch, max_trees=tree_cap)
+    simulator = run_simulator(config, cap, start)  # as the EA's evaluator: one compiled module
 
     def simulate(trees: list[Node], scenarios: np.ndarray, seed: int) -> np.ndarray:
         unique: dict[Node, int] = {}
         tree_of_sim = np.array([unique.setdefault(t, len(unique)) for t in trees], dtype=np.int32)
         full = [with_prefix(t) for t in unique]
         out = np.empty(len(trees), dtype=np.float64)
-        for lo, hi in batches(trees, cap, tree_cap):
+        for lo, hi in batches(trees, cap, simulator.max_trees):
             part = tree_of_sim[lo:hi]
             used = sorted(set(part.tolist()))
             local = {u: k for k, u in enumerate(used)}

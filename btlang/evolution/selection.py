@@ -27,9 +27,6 @@ def lcb_rank_key(ind: Individual, z: float = 1.96) -> tuple[float, float, int, i
     return (-ind.lower_confidence(z), -ind.mean, -ind.n_evals, ind.id)
 
 
-RANKINGS = ("mean", "lcb")
-
-
 def ranked(population: Sequence[Individual], by: str = "mean", z: float = 1.96) -> list[Individual]:
     """A new list, fittest first: by mean fitness (the paper's), or with ``by="lcb"`` by the
     tournament's lower-confidence fitness (a single evaluation counts half), so a lucky
