@@ -5,6 +5,8 @@ of ~130-node random trees under the avoiding prefix, batches of 256/1024/4096
 simulations, for each backend; compile time apart (cold: empty caches; cached:
 Taichi offline cache warm); peak memory; and the wall time of one 256-individual
 generation. Each case runs in its own process (so peak RSS is per case).
+Rows for the GPU arches follow wherever Taichi can use them: Vulkan (on a machine
+without a GPU, Mesa's software driver: a CPU, for the record) and CUDA.
 
     .venv/bin/python benchmarks/simulator.py [--quick] [--out benchmarks/results/simulator.json]
 
@@ -37,11 +39,12 @@ from btlang.gp import random_tree_of_size
 from runtime.config import SimConfig
 from runtime.simulator import Simulator
 backend, sims, n_trees, repeats = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4])
+arch = sys.argv[5]
 rng = np.random.default_rng(2019)
 trees = [with_prefix(random_tree_of_size(rng, %(nodes)d, 10)) for _ in range(n_trees)]
 cfg = SimConfig(robots=%(robots)d, seconds=%(seconds)r)
 t0 = time.perf_counter()
-sim = Simulator(cfg, max_sims=sims, backend=backend, max_trees=n_trees)
+sim = Simulator(cfg, max_sims=sims, backend=backend, max_trees=n_trees, arch=arch)
 tree_of_sim = np.arange(sims) %% n_trees
 t1 = time.perf_counter()
 c1 = time.process_time()
@@ -58,7 +61,7 @@ for _ in range(repeats):
     best_cpu = min(best_cpu, time.process_time() - c)
 steps = sims * cfg.ticks * cfg.robots
 print("RESULT " + json.dumps({
-    "backend": backend, "sims": sims, "trees": n_trees,
+    "backend": backend, "arch": arch, "sims": sims, "trees": n_trees,
     "mean_tree_nodes": float(np.mean([node_count(t) for t in trees])),
     "setup_s": t1 - t0, "compile_s": t2 - t1, "compile_cpu_s": c2 - c1,
     "wall_s": best_wall, "cpu_s": best_cpu,
@@ -69,11 +72,11 @@ print("RESULT " + json.dumps({
 """
 
 
-def run_case(backend: str, sims: int, n_trees: int, repeats: int, cache: str) -> dict:
+def run_case(backend: str, sims: int, n_trees: int, repeats: int, cache: str, arch: str = "cpu") -> dict:
     src = CASE % {"nodes": TREE_NODES, "robots": ROBOTS, "seconds": SECONDS}
     env = dict(os.environ, BTLANG_CACHE=cache)
     out = subprocess.run(
-        [sys.executable, "-c", src, backend, str(sims), str(n_trees), str(repeats)],
+        [sys.executable, "-c", src, backend, str(sims), str(n_trees), str(repeats), arch],
         capture_output=True,
         text=True,
         env=env,
@@ -83,6 +86,16 @@ def run_case(backend: str, sims: int, n_trees: int, repeats: int, cache: str) ->
         raise SystemExit(f"case {backend}/{sims} failed:\n{out.stderr[-3000:]}")
     line = [x for x in out.stdout.splitlines() if x.startswith("RESULT ")][-1]
     return json.loads(line[len("RESULT ") :])
+
+
+def usable(arch: str) -> bool:
+    """Whether Taichi runs on ``arch`` here (btlang refuses an arch Taichi would replace by the CPU)."""
+    probe = f"from runtime.taichi_env import ensure_init; ensure_init({arch!r})"
+    return subprocess.run([sys.executable, "-c", probe], capture_output=True, timeout=600).returncode == 0
+
+
+# batches per GPU arch: the software Vulkan driver is a slow CPU; a CUDA GPU wants big batches
+GPU_BATCHES = {"vulkan": (256,), "cuda": (1024, 4096, 16384)}
 
 
 def main() -> int:
@@ -102,6 +115,13 @@ def main() -> int:
         for sims in batches:
             rows.append({"case": "specialised 1 tree", **run_case("specialised", sims, 1, repeats, cache)})
         rows.append({"case": "bytecode 1 tree", **run_case("bytecode", 1024, 1, repeats, cache)})
+        for arch, gpu_batches in GPU_BATCHES.items():
+            if not usable(arch):
+                print(f"{arch}: not usable here, no rows")
+                continue
+            for sims in gpu_batches:
+                row = run_case("bytecode", sims, POPULATION, 1, cache, arch)
+                rows.append({"case": f"bytecode {arch}", **row})
     gen = next(r for r in rows if r["case"] == "bytecode cached" and r["sims"] == 256)
     summary = {
         "machine": f"{platform.machine()} {os.cpu_count()} cores, "

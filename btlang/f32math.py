@@ -21,6 +21,10 @@ tests/test_f32math.py):
 - ``cos_sin_deg``: each of cos and sin within 2**-25 absolute of the exact value
   (half a float32 ulp just below 1: correct rounding to float32); multiples of 90
   degrees exact.
+- ``cos_sin``: each of cos and sin within 1e-7 absolute of the exact value for |theta| <= 2 pi
+  (measured 7.7e-8 over 620 000 angles; more as |theta| grows, since the reduction subtracts
+  float32 multiples of pi/2). The physics turns headings and wheel arcs with it instead of
+  each backend's own sin and cos (Vulkan lets a driver's err by up to 2**-11).
 - ``sat`` and ``clamp``: exact (they only compare).
 
 Every function here has a Taichi twin in ``btlang.codegen.taichi_lib``.
@@ -42,6 +46,13 @@ REG_LIMIT = f32(1.0e6)  # every register write saturates each component to +-REG
 ATAN_COEFFS = tuple(
     f32(c) for c in (-0.01172120, 0.05265332, -0.11643287, 0.19354346, -0.33262347, 0.99997726)
 )
+
+# cos_sin: theta - k pi/2 in three float32 parts (Cody-Waite: k * part is exact for |k| < 2**10), then
+# sin and cos on [-pi/4, pi/4] as odd and even polynomials in r*r (Cephes' sinf/cosf coefficients)
+TWO_OVER_PI = f32(0.636619772367581)
+HALF_PI_PARTS = (f32(1.5703125), f32(4.837512969970703125e-4), f32(7.54978995489188216e-8))
+SIN_COEFFS = tuple(f32(c) for c in (-1.9515295891e-4, 8.3321608736e-3, -1.6666654611e-1))
+COS_COEFFS = tuple(f32(c) for c in (2.443315711809948e-5, -1.388731625493765e-3, 4.166664568298827e-2))
 
 
 def atan2(y: np.float32, x: np.float32) -> np.float32:
@@ -68,6 +79,33 @@ def atan2(y: np.float32, x: np.float32) -> np.float32:
     if y < f32(0.0):
         r = f32(-r)
     return r
+
+
+def cos_sin(theta: np.float32) -> tuple[np.float32, np.float32]:
+    """cos and sin of an angle in radians, from float32 operations only."""
+    t = f32(theta)
+    fk = f32(np.floor(f32(f32(t * TWO_OVER_PI) + f32(0.5))))  # nearest multiple of pi/2, ties up
+    k = int(fk)
+    r = f32(t - f32(fk * HALF_PI_PARTS[0]))
+    r = f32(r - f32(fk * HALF_PI_PARTS[1]))
+    r = f32(r - f32(fk * HALF_PI_PARTS[2]))
+    z = f32(r * r)
+    ps = SIN_COEFFS[0]
+    for c in SIN_COEFFS[1:]:
+        ps = f32(f32(ps * z) + c)
+    sn = f32(f32(f32(ps * z) * r) + r)
+    pc = COS_COEFFS[0]
+    for c in COS_COEFFS[1:]:
+        pc = f32(f32(pc * z) + c)
+    cs = f32(f32(f32(f32(pc * z) * z) - f32(f32(0.5) * z)) + f32(1.0))
+    q = k & 3
+    if q == 0:
+        return cs, sn
+    if q == 1:
+        return f32(-sn), cs
+    if q == 2:
+        return f32(-cs), f32(-sn)
+    return sn, f32(-cs)
 
 
 def angle_deg(x: np.float32, y: np.float32) -> np.float32:

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from btlang.ast import Node
+from btlang.ast import Node, node_count
 from btlang.codegen import bytecode, module, specialised
 from btlang.errors import BtlangError
 from runtime.config import SimConfig
@@ -33,6 +33,9 @@ from runtime.taichi_env import ensure_init
 from runtime.trajlog import TrajectoryLog
 
 BACKENDS = ("bytecode", "specialised")
+# Mesa's software Vulkan driver ends a shader after this many loop iterations over all its loops
+# (LP_MAX_TGSI_LOOP_ITERATIONS), without an error: GPU launches are sized to stay below it.
+LOOP_BUDGET = 65535
 _MODULES: dict[tuple, object] = {}
 
 
@@ -69,6 +72,7 @@ class Simulator:
         if max_sims < 1:
             raise BtlangError("max_sims must be at least 1")
         ensure_init(arch)
+        self.arch = arch
         self.config = config
         self.max_sims = max_sims
         self.max_trees = max_trees or max_sims
@@ -84,6 +88,7 @@ class Simulator:
         self.tick = 0
         self._robot_trees = np.zeros((0, 0), np.int64)
         self._trees: list[Node] = []
+        self._tree_nodes = 1  # the largest loaded tree's node count (sizes GPU launches)
 
     # -- state -------------------------------------------------------------------------------
     def _claim(self) -> None:
@@ -176,6 +181,7 @@ class Simulator:
         self.mod.tree_of.from_numpy(full)
         self.mod.clear_controllers(self.n_sims, changed)
         self._trees = trees
+        self._tree_nodes = max(node_count(t) for t in dict.fromkeys(trees))
 
     def _upload_code(self, code: bytecode.Bytecode) -> None:
         mod = self.mod
@@ -197,10 +203,34 @@ class Simulator:
         mod = self.mod
         mod.zero_sum_dx(self.n_sims)
         if not log:
-            mod.simulate(self.n_sims, int(ticks), self.tick, self.seed)
-            self.tick += int(ticks)
+            self._advance(int(ticks))
             return self._result(ticks)
         return self._run_logged(int(ticks), log_sim)
+
+    def ticks_per_launch(self) -> int:
+        """Control steps per ``simulate`` launch: the whole run on the CPU; on a GPU as many as keep
+        one thread's loop iterations within LOOP_BUDGET (and each launch short)."""
+        bound = self.mod.loop_iterations_per_tick(self._tree_nodes, self.n_sims)
+        return max(1, LOOP_BUDGET // bound)
+
+    def _advance(self, ticks: int) -> None:
+        per_launch = ticks if self.arch == "cpu" else self.ticks_per_launch()
+        done = 0
+        while done < ticks:
+            step = min(per_launch, ticks - done)
+            self.mod.simulate(self.n_sims, step, self.tick, self.seed)
+            self.tick += step
+            done += step
+        self._check_advanced()
+
+    def _check_advanced(self) -> None:
+        """Every simulation ran every control step asked for (a driver may end a kernel early)."""
+        age = self.mod.age.to_numpy()[: self.n_sims]
+        if not (age == self.tick).all():
+            raise BtlangError(
+                f"the {self.arch} backend ended a simulation kernel early (control step "
+                f"{int(age.min())} of {self.tick}); its results would be wrong: use --arch cpu"
+            )
 
     def _result(self, ticks: int) -> EvalResult:
         seconds = ticks * self.config.dt
@@ -224,8 +254,7 @@ class Simulator:
         poses[0] = mod.pose.to_numpy()[k]
         frisbee[0] = mod.disc.to_numpy()[k]
         for t in range(ticks):
-            mod.simulate(self.n_sims, 1, self.tick, self.seed)
-            self.tick += 1
+            self._advance(1)
             poses[t + 1] = mod.pose.to_numpy()[k]
             frisbee[t + 1] = mod.disc.to_numpy()[k]
             sens[t] = mod.sens.to_numpy()[k]

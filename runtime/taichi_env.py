@@ -5,6 +5,8 @@ shapes (bytecode vs specialised) and equal to numpy; ``advanced_optimization=Fal
 keeps the compile time of generated code low; the CPU loop settings let fewer
 than 1024 simulations use every core (see shared notes on Taichi, sections 4-6).
 The offline cache lives in ``<cache>/ticache`` (``btlang.codegen.module.cache_dir``).
+Arches: ``cpu`` (the reference), ``vulkan`` and ``cuda``; an arch Taichi cannot start here is an
+error, not a silent fall-back to the CPU (docs/runtime.md, "Where it runs").
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from btlang.codegen.module import cache_dir
 from btlang.errors import BtlangError
 
 _ARCH: str | None = None
-ARCHES = ("cpu", "cuda")
+ARCHES = ("cpu", "cuda", "vulkan")  # Taichi backends btlang runs on (docs/runtime.md, "Backends")
 
 
 def ensure_init(arch: str = "cpu", cpu_threads: int | None = None) -> None:
@@ -43,7 +45,7 @@ def _init(arch: str, cpu_threads: int | None) -> None:
     threads = cpu_threads or int(os.environ.get("BTLANG_CPU_THREADS", "0")) or None
     kwargs = {"cpu_max_num_threads": threads} if threads else {}
     ti.init(
-        arch=ti.cuda if arch == "cuda" else ti.cpu,
+        arch=getattr(ti, arch),
         default_fp=ti.f32,
         default_ip=ti.i32,
         fast_math=False,
@@ -56,7 +58,12 @@ def _init(arch: str, cpu_threads: int | None) -> None:
         log_level=ti.WARN,
         **kwargs,
     )
-    if arch == "cuda" and ti.lang.impl.current_cfg().arch != ti.cuda:
-        raise BtlangError(
-            "--arch cuda: no usable CUDA GPU on this machine (Taichi fell back to the CPU); use --arch cpu"
-        )
+    if ti.lang.impl.current_cfg().arch != getattr(ti, arch):
+        raise BtlangError(f"--arch {arch}: {_MISSING[arch]}; use --arch cpu")
+
+
+_MISSING = {
+    "cpu": "the CPU backend did not start",
+    "cuda": "no usable CUDA GPU on this machine (Taichi fell back to the CPU)",
+    "vulkan": "no usable Vulkan device on this machine (Debian's mesa-vulkan-drivers has a software one)",
+}

@@ -19,6 +19,7 @@ out = ti.field(ti.f32, (N, 6))
 keys = ti.field(ti.u32, (N, 5))
 hashes = ti.field(ti.u32, (N, 2))
 rands = ti.field(ti.f32, N)
+turns = ti.Vector.field(2, ti.f32, N)
 
 
 @ti.kernel
@@ -35,6 +36,7 @@ def apply_all():
         hashes[i, 0] = L.pcg(k)
         hashes[i, 1] = L.hash_key(keys[i, 0], keys[i, 1], keys[i, 2], keys[i, 3], keys[i, 4])
         rands[i] = L.rand01(keys[i, 0], keys[i, 1], keys[i, 2], keys[i, 3], keys[i, 4])
+        turns[i] = L.cos_sin(x * 4.0)
 
 
 @pytest.fixture(scope="module")
@@ -51,11 +53,11 @@ def results():
     ys.from_numpy(y)
     keys.from_numpy(k)
     apply_all()
-    return x, y, k, out.to_numpy(), hashes.to_numpy(), rands.to_numpy()
+    return x, y, k, out.to_numpy(), hashes.to_numpy(), rands.to_numpy(), turns.to_numpy()
 
 
 def test_float_helpers_match_f32math_bit_for_bit(results):
-    x, y, _, o, _, _ = results
+    x, y, _, o, _, _, _ = results
     for i in range(N):
         a, b = x[i], y[i]
         expect = [
@@ -77,9 +79,15 @@ def test_float_helpers_match_f32math_bit_for_bit(results):
 
 
 def test_pcg_hash_and_rand01_match_numpy_bit_for_bit(results):
-    _, _, k, _, h, r = results
+    _, _, k, _, h, r, _ = results
     assert np.array_equal(h[:, 0], rng.pcg_np(k[:, 0]).astype(np.uint32))
     expect = [rng.hash_key(*map(int, row)) for row in k[:64]]
     assert h[:64, 1].tolist() == expect
     assert np.array_equal(r, rng.rand01_np(k[:, 0], k[:, 1], k[:, 2], k[:, 3], k[:, 4]))
     assert r.min() >= 0.0 and r.max() < 1.0
+
+
+def test_cos_sin_matches_f32math_bit_for_bit(results):
+    x, _, _, _, _, _, turns = results
+    expect = np.array([fm.cos_sin(np.float32(v * np.float32(4.0))) for v in x], np.float32)
+    assert expect.tobytes() == turns.tobytes()

@@ -13,7 +13,7 @@ import numpy as np
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from btlang.f32math import REG_LIMIT, angle_deg, atan2, clamp, cos_sin_deg, norm, sat
+from btlang.f32math import REG_LIMIT, angle_deg, atan2, clamp, cos_sin, cos_sin_deg, norm, sat
 
 f32 = np.float32
 
@@ -21,12 +21,14 @@ ATAN2_BOUND = 2.5e-6  # documented: below 2e-6 rad
 ANGLE_DEG_BOUND = 1.5e-4  # documented: below 1.2e-4 degrees
 NORM_REL_BOUND = 3 * 2.0**-24  # documented: below 2 ulps (2**-23)
 COS_SIN_BOUND = 2.0**-24  # documented: within 2**-25
+RAD_COS_SIN_BOUND = 1.2e-7  # documented: within 1e-7 for |theta| <= 2 pi
 
 # Subnormals excluded: once ti.init has run in the process (other tests), the CPU may flush
 # them to zero, and float32 arithmetic on them is not what the bounds are about.
 F32 = st.floats(width=32, allow_nan=False, allow_infinity=False, allow_subnormal=False)
 UNIT_ANGLES = st.floats(-math.pi, math.pi)
 PI_F32 = float(f32(math.pi))
+TWO_PI_F32 = float(np.nextafter(f32(2 * math.pi), f32(0)))  # the float32 just inside 2 pi
 
 
 def oracle_atan2(y: np.float32, x: np.float32) -> float:
@@ -132,3 +134,27 @@ def test_clamp_is_exact(v, a, b):
     got = clamp(f32(v), f32(lo), f32(hi))
     assert float(got) == min(max(float(f32(v)), float(f32(lo))), float(f32(hi)))
     assert lo <= float(got) <= hi
+
+
+@settings(max_examples=2000)
+@given(st.floats(-TWO_PI_F32, TWO_PI_F32, width=32, allow_subnormal=False))
+@example(0.0)
+@example(float(f32(math.pi / 4)))
+@example(float(f32(math.pi)))
+@example(float(f32(-math.pi)))
+@example(1e-30)
+def test_cos_sin_matches_math_within_bound(theta):
+    c, s = cos_sin(f32(theta))
+    assert isinstance(c, np.float32) and isinstance(s, np.float32)
+    assert abs(float(c) - math.cos(theta)) <= RAD_COS_SIN_BOUND, theta
+    assert abs(float(s) - math.sin(theta)) <= RAD_COS_SIN_BOUND, theta
+
+
+def test_cos_sin_dense_sweep_through_every_quadrant():
+    thetas = np.linspace(-2 * math.pi, 2 * math.pi, 20001).astype(np.float32)
+    worst = max(
+        max(abs(float(c) - math.cos(float(t))), abs(float(s) - math.sin(float(t))))
+        for t in thetas
+        for c, s in [cos_sin(t)]
+    )
+    assert worst <= RAD_COS_SIN_BOUND

@@ -23,6 +23,7 @@ from btlang.cli.cmd_check import load_program
 from btlang.errors import BtlangError, UsageError
 from btlang.stats import mean_ci95
 from runtime.config import PROFILES, STARTS, SimConfig, load_model, randomised
+from runtime.taichi_env import ARCHES
 
 
 def _positive_int(text: str) -> int:
@@ -81,7 +82,7 @@ def add_simulation_arguments(parser: argparse.ArgumentParser) -> None:
         help="tree backend (default bytecode)",
     )
     parser.add_argument(
-        "--arch", choices=("cpu", "cuda"), default="cpu", help="Taichi architecture (default cpu)"
+        "--arch", choices=ARCHES, default="cpu", help="Taichi architecture (default cpu)"
     )
     parser.add_argument("--model", metavar="FILE", help=f"a JSON model file overriding {MODEL_WHAT}")
     parser.add_argument("--randomise", action="store_true",

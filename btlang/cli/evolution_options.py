@@ -13,6 +13,7 @@ import sys
 
 from btlang.errors import UsageError
 from btlang.evolution.config import EA_PRESETS, RANKINGS, STARTS, EAConfig
+from runtime.taichi_env import ARCHES
 
 DEFAULTS = EAConfig.preset("default")
 
@@ -59,7 +60,7 @@ def add_population_options(p: argparse.ArgumentParser, per: str = "") -> None:
     p.add_argument("--profile", help=f"physics profile of the evaluations (default {d.profile})")
     p.add_argument("--backend", choices=["bytecode", "specialised"],
                    help=f"simulator backend (default {d.backend})")
-    p.add_argument("--arch", choices=["cpu", "cuda"], help=f"Taichi arch (default {d.arch})")
+    p.add_argument("--arch", choices=ARCHES, help=f"Taichi arch (default {d.arch})")
     p.add_argument("--model", metavar="FILE",
                    help="a JSON model file overriding robot, arena, controller and physics numbers of "
                         "every simulation (docs/runtime.md; kept for --resume)")

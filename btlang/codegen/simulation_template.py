@@ -24,6 +24,7 @@ from btlang.codegen.taichi_lib import (  # noqa: F401  (some names are used by g
     angle_deg,
     atan2,
     clamp,
+    cos_sin,
     hash_key,
     norm,
     pcg,
@@ -168,7 +169,7 @@ def node_rand(s, r, seed, tick, key):
 @ti.func
 def max_prox(s, r):
     m = prox[s, r, 0]
-    for k in range(1, N_IR):
+    for k in ti.static(range(1, N_IR)):  # unrolled: no loop in the controller's leaves
         m = py_max(m, prox[s, r, k])
     return m
 
@@ -386,7 +387,7 @@ def sense(s, i, seed, tick):
     """Refresh robot i's sensor registers (camera, compass and range-and-bearing with the profile's latency)."""
     p = pose[s, i]
     th = p[2]
-    heading[s, i] = vec2(ti.cos(th), ti.sin(th))
+    heading[s, i] = cos_sin(th)
     vprox = sense_ir(s, i, seed, tick)
     bits = sense_camera(s, i)
     up_attr = sense_compass_rab(s, i, seed, tick)
@@ -424,7 +425,7 @@ def chord(half):
     """sin(half) / half: the exact arc's chord factor (1 for a straight line)."""
     r = ti.f32(1.0)
     if ti.abs(half) > 1e-4:
-        r = ti.sin(half) / half
+        r = cos_sin(half)[1] / half
     else:
         r = 1.0 - half * half / 6.0
     return r
@@ -444,13 +445,15 @@ def drive(s, i, seed, tick, w):
     omega = (right - left) / WHEELBASE
     hd = heading[s, i]
     half = 0.5 * omega * DT / SUBSTEPS
-    ch = ti.cos(half)
-    sh = ti.sin(half)
+    cs = cos_sin(half)
+    ch = cs[0]
+    sh = cs[1]
     motion[s, i] = ti.Vector([v * chord(half), omega, ch * ch - sh * sh, 2.0 * ch * sh], ti.f32)
     midway[s, i] = vec2(ch * hd[0] - sh * hd[1], sh * hd[0] + ch * hd[1])
     whole = 0.5 * omega * DT
-    cw = ti.cos(whole)
-    sw = ti.sin(whole)
+    cw_sw = cos_sin(whole)
+    cw = cw_sw[0]
+    sw = cw_sw[1]
     step = v * DT * chord(whole)
     coarse[s, i] = vec3(step * (cw * hd[0] - sw * hd[1]), step * (sw * hd[0] + cw * hd[1]), omega * DT)
 
@@ -729,7 +732,7 @@ def relocate_disc(s):
     disc[s] = f
     disc_vel[s] = vec2(0.0, 0.0)
     disc_spin[s] = 0.0
-    relocated[s] += 1
+    relocated[s] = relocated[s] + 1
 
 
 @ti.func
@@ -754,7 +757,7 @@ def physics_substep(s, dts, sub):
     if f[0] - DISC_RADIUS <= -HALF_X:
         f[0] = -HALF_X + DISC_RADIUS
         touching = 1
-    sum_dx[s] += f[0] - x_before
+    sum_dx[s] = sum_dx[s] + (f[0] - x_before)  # each cell has one writer: no atomic
     disc[s] = f
     if touching == 1:
         relocate_disc(s)
@@ -794,7 +797,7 @@ def draw_domain(s, seed):
 def control_step(s, seed, tick):
     for i in range(N_ROBOTS):
         sense(s, i, seed, tick)
-    age[s] += 1
+    age[s] = age[s] + 1
     for i in range(N_ROBOTS):
         w = control(s, i, seed, tick)
         drive(s, i, seed, tick, w)
@@ -859,6 +862,27 @@ def zero_counts():
 
 
 # ---- host driver ----------------------------------------------------------------------------
+def loop_iterations_per_tick(tree_nodes, n_sims):
+    """An upper bound on the loop iterations one GPU thread runs per control step (``simulate``).
+
+    Mesa's software Vulkan driver (lavapipe) silently ends a shader after 65535 loop iterations
+    counted over all its loops, so ``runtime.simulator`` sizes GPU launches by this bound. It follows
+    the loops above, each at its worst case: ``tree_nodes`` is the largest loaded tree (the bytecode
+    walker goes down and up each node at most once per tick), and a thread serves
+    ceil(n_sims / 65536) simulations (Taichi's grid-stride loop)."""
+    n, k = N_ROBOTS, N_IR
+    pairs = n * (n - 1) // 2
+    sensing = n * (1 + k + n * (1 + k) + k + n + n)  # sense_ir, sense_camera, sense_compass_rab
+    control = n * (1 + 2 * tree_nodes + 1)  # control: tick_tree's walk
+    marking = 2 * n + pairs  # mark_near
+    substep = (n + CONTACT_ITERS * (1 + n)  # push_disc
+               + n  # integrate_robots
+               + CONTACT_ITERS * (1 + n + pairs + n + n))  # projection passes
+    relocation = N_SPOTS * (1 + n)  # at most once per control step: the frisbee restarts at rest near the centre
+    per_sim = 1 + sensing + control + marking + SUBSTEPS * substep + n + relocation  # n: the exact step when idle
+    return per_sim * -(-n_sims // 65536)
+
+
 def init_tables():
     """Fill the constant lookup fields (call once after import)."""
     spots.from_numpy(np.asarray(SPOTS, np.float32))

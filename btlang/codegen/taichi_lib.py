@@ -18,6 +18,10 @@ HALF_PI = float(fm.HALF_PI)
 RAD_TO_DEG = float(fm.RAD_TO_DEG)
 REG_LIMIT = float(fm.REG_LIMIT)
 A0, A1, A2, A3, A4, A5 = (float(c) for c in fm.ATAN_COEFFS)
+TWO_OVER_PI = float(fm.TWO_OVER_PI)
+P0, P1, P2 = (float(c) for c in fm.HALF_PI_PARTS)
+S0, S1, S2 = (float(c) for c in fm.SIN_COEFFS)
+C0, C1, C2 = (float(c) for c in fm.COS_COEFFS)
 
 
 @ti.func
@@ -106,3 +110,34 @@ def atan2(y: ti.f32, x: ti.f32) -> ti.f32:
 @ti.func
 def angle_deg(x: ti.f32, y: ti.f32) -> ti.f32:
     return atan2(y, x) * ti.f32(RAD_TO_DEG)
+
+
+@ti.func
+def cos_sin(theta: ti.f32):
+    """``f32math.cos_sin``: (cos, sin) of an angle in radians from float32 operations only."""
+    k = ti.floor(theta * ti.f32(TWO_OVER_PI) + ti.f32(0.5))  # nearest multiple of pi/2, ties up
+    r = theta - k * ti.f32(P0)
+    r = r - k * ti.f32(P1)
+    r = r - k * ti.f32(P2)
+    z = r * r
+    ps = ti.f32(S0)
+    ps = ps * z + ti.f32(S1)
+    ps = ps * z + ti.f32(S2)
+    sn = ps * z * r + r
+    pc = ti.f32(C0)
+    pc = pc * z + ti.f32(C1)
+    pc = pc * z + ti.f32(C2)
+    cs = pc * z * z - ti.f32(0.5) * z + ti.f32(1.0)
+    q = ti.cast(k, ti.i32) & 3
+    c = cs
+    s = sn
+    if q == 1:
+        c = -sn
+        s = cs
+    elif q == 2:
+        c = -cs
+        s = -sn
+    elif q == 3:
+        c = sn
+        s = -cs
+    return ti.Vector([c, s], ti.f32)
