@@ -181,7 +181,8 @@ class Simulator:
         self.mod.tree_of.from_numpy(full)
         self.mod.clear_controllers(self.n_sims, changed)
         self._trees = trees
-        self._tree_nodes = max(node_count(t) for t in dict.fromkeys(trees))
+        if self.arch != "cpu":  # only GPU launches are sized by it
+            self._tree_nodes = max(node_count(t) for t in dict.fromkeys(trees))
 
     def _upload_code(self, code: bytecode.Bytecode) -> None:
         mod = self.mod
