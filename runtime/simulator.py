@@ -86,6 +86,7 @@ class Simulator:
         self.n_sims = 0
         self.seed = 0
         self.tick = 0
+        self._launches = 0  # simulate launches since the reset (each adds CANARY to `finished`)
         self._robot_trees = np.zeros((0, 0), np.int64)
         self._trees: list[Node] = []
         self._tree_nodes = 1  # the largest loaded tree's node count (sizes GPU launches)
@@ -109,6 +110,7 @@ class Simulator:
         self.n_sims = len(scen)
         self.seed = int(seed) & 0xFFFFFFFF
         self.tick = 0
+        self._launches = 0
         self._scen = scen
         self._robot_trees = np.zeros((self.n_sims, self.config.robots), np.int64)  # tree hash per robot
         if self.mod is not None:
@@ -160,8 +162,10 @@ class Simulator:
             ctrl = specialised.controller_source(distinct)
             mod = _get_module(self.config, self.max_sims, len(distinct), self.count_ticks, ctrl)
             remap = np.array([distinct.index(t) for t in trees])
-            if mod is not self.mod:
+            if mod is not self.mod:  # a new module starts from the scenarios' initial world
                 self.mod = mod
+                self.tick = 0
+                self._launches = 0
                 self._upload_world()
                 self._robot_trees = np.zeros((self.n_sims, self.config.robots), np.int64)
             tos_dev = remap[tos]
@@ -212,22 +216,25 @@ class Simulator:
         """Control steps per ``simulate`` launch: the whole run on the CPU; on a GPU as many as keep
         one thread's loop iterations within LOOP_BUDGET (and each launch short)."""
         bound = self.mod.loop_iterations_per_tick(self._tree_nodes, self.n_sims)
-        return max(1, LOOP_BUDGET // bound)
+        return max(1, (LOOP_BUDGET - self.mod.launch_overhead(self.n_sims)) // bound)
 
     def _advance(self, ticks: int) -> None:
         per_launch = ticks if self.arch == "cpu" else self.ticks_per_launch()
         done = 0
         while done < ticks:
             step = min(per_launch, ticks - done)
-            self.mod.simulate(self.n_sims, step, self.tick, self.seed)
+            self.mod.simulate(self.n_sims, step, self.tick, self.seed, self.mod.CANARY)
             self.tick += step
+            self._launches += 1
             done += step
         self._check_advanced()
 
     def _check_advanced(self) -> None:
-        """Every simulation ran every control step asked for (a driver may end a kernel early)."""
+        """Every simulation ran every control step asked for, and every launch ran to its end (a
+        driver may end a kernel early: then its last loop, the canary, runs once at most)."""
         age = self.mod.age.to_numpy()[: self.n_sims]
-        if not (age == self.tick).all():
+        finished = self.mod.finished.to_numpy()[: self.n_sims]
+        if not ((age == self.tick).all() and (finished == self.mod.CANARY * self._launches).all()):
             raise BtlangError(
                 f"the {self.arch} backend ended a simulation kernel early (control step "
                 f"{int(age.min())} of {self.tick}); its results would be wrong: use --arch cpu"

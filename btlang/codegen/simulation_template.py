@@ -12,7 +12,9 @@ rays, camera thirds, compass, range-and-bearing), tick every robot's tree, turn
 vgoal into wheel speeds, then SUBSTEPS physics sub-steps with position-based
 contact projection. Random numbers come from the PCG hash keyed by
 (seed, scenario, robot, tick, channel), so results do not depend on batch layout
-or thread count.
+or thread count. Angles turn with ``cos_sin`` (btlang's polynomial, as every
+backend computes it alike), and ``loop_iterations_per_tick`` (host driver) sizes
+GPU launches for drivers that cap a shader's loop iterations.
 """
 # mypy: ignore-errors
 # ruff: noqa: E501
@@ -110,6 +112,7 @@ sum_dx = ti.field(ti.f32, shape=MAX_SIMS)
 relocated = ti.field(ti.i32, shape=MAX_SIMS)  # frisbee relocations during the last control step
 scenario = ti.field(ti.u32, shape=MAX_SIMS)
 age = ti.field(ti.i32, shape=MAX_SIMS)  # control steps since the reset
+finished = ti.field(ti.i32, shape=MAX_SIMS)  # canary passes since the reset: CANARY per whole launch
 domain = ti.Vector.field(4, ti.f32, shape=MAX_SIMS)  # this scenario's MU_DISC, FLOOR_DECEL, WHEEL_NOISE, latency on (1) / off (0)
 heading = ti.Vector.field(2, ti.f32, shape=(MAX_SIMS, N_ROBOTS))  # (cos, sin) of theta at the step start
 motion = ti.Vector.field(4, ti.f32, shape=(MAX_SIMS, N_ROBOTS))  # v, omega, cos/sin of omega*dt_sub
@@ -709,7 +712,7 @@ def keep_in_arena(s):
 @ti.func
 def spot_is_free(s, x, y):
     free = 1
-    for i in range(N_ROBOTS):
+    for i in ti.static(range(N_ROBOTS)):  # unrolled: the spot search may run every sub-step (GPU loop budget)
         p = pose[s, i]
         dx = p[0] - x
         dy = p[1] - y
@@ -807,11 +810,14 @@ def control_step(s, seed, tick):
 
 # ---- kernels --------------------------------------------------------------------------------
 @ti.kernel
-def simulate(n_sims: ti.i32, ticks: ti.i32, tick0: ti.i32, seed: ti.u32):
-    """Advance the first n_sims simulations by `ticks` control steps."""
+def simulate(n_sims: ti.i32, ticks: ti.i32, tick0: ti.i32, seed: ti.u32, canary: ti.i32):
+    """Advance the first n_sims simulations by `ticks` control steps; then `canary` (CANARY) passes
+    of a last loop, which a driver that ended the shader early runs once at most."""
     for s in range(n_sims):
         for t in range(ticks):
             control_step(s, seed, tick0 + t)
+        for _ in range(canary):
+            finished[s] = finished[s] + 1
 
 
 @ti.kernel
@@ -841,6 +847,7 @@ def clear_world(n_sims: ti.i32, seed: ti.u32):
         sum_dx[s] = 0.0
         relocated[s] = 0
         age[s] = 0
+        finished[s] = 0
         disc_vel[s] = vec2(0.0, 0.0)
         disc_spin[s] = 0.0
         for i in range(N_ROBOTS):
@@ -862,25 +869,41 @@ def zero_counts():
 
 
 # ---- host driver ----------------------------------------------------------------------------
-def loop_iterations_per_tick(tree_nodes, n_sims):
-    """An upper bound on the loop iterations one GPU thread runs per control step (``simulate``).
+CANARY = 2  # passes of simulate's last loop per launch (Simulator checks them)
 
-    Mesa's software Vulkan driver (lavapipe) silently ends a shader after 65535 loop iterations
-    counted over all its loops, so ``runtime.simulator`` sizes GPU launches by this bound. It follows
-    the loops above, each at its worst case: ``tree_nodes`` is the largest loaded tree (the bytecode
-    walker goes down and up each node at most once per tick), and a thread serves
-    ceil(n_sims / 65536) simulations (Taichi's grid-stride loop)."""
+
+def loop_iterations_per_tick(tree_nodes, n_sims):
+    """An upper bound on the loop passes one GPU thread runs per control step (``simulate``).
+
+    Mesa's software Vulkan driver (lavapipe) silently ends a shader after 65535 loop passes counted
+    over all its loops, and over the simulations its SIMD lanes run together: a loop runs while any
+    lane is in it, and a ``range(k)`` loop costs k + 1 passes (the last one exits) even where every
+    lane is masked. So each term below is a loop's worst case over lanes, per entry: ``tree_nodes`` is
+    the largest loaded tree (the bytecode walker goes down and up each node at most once per tick),
+    and a thread serves ceil(n_sims / 65536) simulations (Taichi's grid-stride loop)."""
+
+    def loop(iterations):
+        return iterations + 1
+
     n, k = N_ROBOTS, N_IR
-    pairs = n * (n - 1) // 2
-    sensing = n * (1 + k + n * (1 + k) + k + n + n)  # sense_ir, sense_camera, sense_compass_rab
-    control = n * (1 + 2 * tree_nodes + 1)  # control: tick_tree's walk
-    marking = 2 * n + pairs  # mark_near
-    substep = (n + CONTACT_ITERS * (1 + n)  # push_disc
-               + n  # integrate_robots
-               + CONTACT_ITERS * (1 + n + pairs + n + n))  # projection passes
-    relocation = N_SPOTS * (1 + n)  # at most once per control step: the frisbee restarts at rest near the centre
-    per_sim = 1 + sensing + control + marking + SUBSTEPS * substep + n + relocation  # n: the exact step when idle
+    sensing = loop(n) + n * (loop(k) + loop(n) + n * loop(k) + loop(k)  # sense_ir
+                             + loop(n) + loop(n))  # sense_camera, sense_compass_rab
+    control = loop(n) + n * (2 * tree_nodes + 1)  # control: tick_tree's walk
+    marking = loop(n) + loop(n) + n * loop(n)  # mark_near
+    substep = (loop(n) + loop(CONTACT_ITERS) + CONTACT_ITERS * loop(n)  # push_disc
+               + loop(n)  # integrate_robots
+               + loop(CONTACT_ITERS) + CONTACT_ITERS * (loop(n) + n * loop(n) + loop(n) + loop(n))  # projection
+               + loop(N_SPOTS))  # relocate_disc: the spot search, in any sub-step of some lane
+    physics = marking + loop(SUBSTEPS) + SUBSTEPS * substep + loop(n)  # loop(n): the idle exact step
+    per_sim = 1 + sensing + control + physics  # 1: simulate's step loop
     return per_sim * -(-n_sims // 65536)
+
+
+def launch_overhead(n_sims):
+    """Loop passes of one launch besides its control steps: the step loop's exit, the canary and the
+    grid-stride loop over simulations."""
+    per_thread = -(-n_sims // 65536)
+    return per_thread * (1 + CANARY + 1) + 2 * per_thread + 1
 
 
 def init_tables():
