@@ -424,11 +424,11 @@ def control(s, i, seed, tick):
 
 
 @ti.func
-def chord(half):
-    """sin(half) / half: the exact arc's chord factor (1 for a straight line)."""
+def chord(half, sin_half):
+    """sin(half) / half: the exact arc's chord factor (1 for a straight line), given sin(half)."""
     r = ti.f32(1.0)
     if ti.abs(half) > 1e-4:
-        r = cos_sin(half)[1] / half
+        r = sin_half / half
     else:
         r = 1.0 - half * half / 6.0
     return r
@@ -451,13 +451,13 @@ def drive(s, i, seed, tick, w):
     cs = cos_sin(half)
     ch = cs[0]
     sh = cs[1]
-    motion[s, i] = ti.Vector([v * chord(half), omega, ch * ch - sh * sh, 2.0 * ch * sh], ti.f32)
+    motion[s, i] = ti.Vector([v * chord(half, sh), omega, ch * ch - sh * sh, 2.0 * ch * sh], ti.f32)
     midway[s, i] = vec2(ch * hd[0] - sh * hd[1], sh * hd[0] + ch * hd[1])
     whole = 0.5 * omega * DT
     cw_sw = cos_sin(whole)
     cw = cw_sw[0]
     sw = cw_sw[1]
-    step = v * DT * chord(whole)
+    step = v * DT * chord(whole, sw)
     coarse[s, i] = vec3(step * (cw * hd[0] - sw * hd[1]), step * (sw * hd[0] + cw * hd[1]), omega * DT)
 
 
