@@ -34,6 +34,8 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import simulator as throughput  # noqa: E402  (benchmarks/simulator.py)
 
+from runtime.taichi_env import arch_usable  # noqa: E402
+
 PUSHER = str(ROOT / "examples" / "pusher.bt")
 
 
@@ -65,7 +67,7 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true", help="64 runs for the means, one throughput batch")
     ap.add_argument("--out")
     args = ap.parse_args()
-    if not throughput.usable(args.arch):
+    if not arch_usable(args.arch):
         print(f"--arch {args.arch}: not usable on this machine", file=sys.stderr)
         return 1
     runs = 64 if args.quick else 256

@@ -25,6 +25,8 @@ import sys
 import tempfile
 import time
 
+from runtime.taichi_env import arch_usable
+
 ROBOTS = 9
 SECONDS = 60.0
 TREE_NODES = 130
@@ -88,12 +90,6 @@ def run_case(backend: str, sims: int, n_trees: int, repeats: int, cache: str, ar
     return json.loads(line[len("RESULT ") :])
 
 
-def usable(arch: str) -> bool:
-    """Whether Taichi runs on ``arch`` here (btlang refuses an arch Taichi would replace by the CPU)."""
-    probe = f"from runtime.taichi_env import ensure_init; ensure_init({arch!r})"
-    return subprocess.run([sys.executable, "-c", probe], capture_output=True, timeout=600).returncode == 0
-
-
 # batches per GPU arch: the software Vulkan driver is a slow CPU; a CUDA GPU wants big batches
 GPU_BATCHES = {"vulkan": (256,), "cuda": (1024, 4096, 16384)}
 
@@ -116,7 +112,7 @@ def main() -> int:
             rows.append({"case": "specialised 1 tree", **run_case("specialised", sims, 1, repeats, cache)})
         rows.append({"case": "bytecode 1 tree", **run_case("bytecode", 1024, 1, repeats, cache)})
         for arch, gpu_batches in GPU_BATCHES.items():
-            if not usable(arch):
+            if not arch_usable(arch):
                 print(f"{arch}: not usable here, no rows")
                 continue
             for sims in gpu_batches:

@@ -209,6 +209,7 @@ class Simulator:
         mod.zero_sum_dx(self.n_sims)
         if not log:
             self._advance(int(ticks))
+            self._check_advanced()
             return self._result(ticks)
         return self._run_logged(int(ticks), log_sim)
 
@@ -219,6 +220,7 @@ class Simulator:
         return max(1, (LOOP_BUDGET - self.mod.launch_overhead(self.n_sims)) // bound)
 
     def _advance(self, ticks: int) -> None:
+        """``ticks`` control steps in launches of ``ticks_per_launch`` (one on the CPU)."""
         per_launch = ticks if self.arch == "cpu" else self.ticks_per_launch()
         done = 0
         while done < ticks:
@@ -227,7 +229,6 @@ class Simulator:
             self.tick += step
             self._launches += 1
             done += step
-        self._check_advanced()
 
     def _check_advanced(self) -> None:
         """Every simulation ran every control step asked for, and every launch ran to its end (a
@@ -272,6 +273,7 @@ class Simulator:
             status[t] = mod.status.to_numpy()[k]
             acting[t] = mod.acting.to_numpy()[k]
             relocated[t] = mod.relocated.to_numpy()[k] > 0
+        self._check_advanced()
         bits = np.stack([(blue & 1) != 0, (blue & 2) != 0, (blue & 4) != 0], axis=-1)
         meta = {
             "dt": self.config.dt,

@@ -13,13 +13,24 @@ from __future__ import annotations
 
 import contextlib
 import os
+import subprocess
 import sys
+from pathlib import Path
 
 from btlang.codegen.module import cache_dir
 from btlang.errors import BtlangError
 
 _ARCH: str | None = None
-ARCHES = ("cpu", "cuda", "vulkan")  # Taichi backends btlang runs on (docs/runtime.md, "Backends")
+ARCHES = ("cpu", "cuda", "vulkan")  # Taichi backends btlang runs on (docs/runtime.md, "Where it runs")
+
+
+def arch_usable(arch: str) -> bool:
+    """Whether ``ensure_init(arch)`` succeeds on this machine, probed in a new process (Taichi holds
+    one arch per process, so this one's is left alone)."""
+    probe = f"from runtime.taichi_env import ensure_init; ensure_init({arch!r})"
+    root = Path(__file__).resolve().parents[1]
+    done = subprocess.run([sys.executable, "-c", probe], cwd=root, capture_output=True, timeout=600)
+    return done.returncode == 0
 
 
 def ensure_init(arch: str = "cpu", cpu_threads: int | None = None) -> None:

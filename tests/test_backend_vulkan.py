@@ -25,6 +25,7 @@ import pytest
 from btlang.parser import parse
 from runtime.config import SimConfig
 from runtime.simulator import Simulator
+from runtime.taichi_env import arch_usable
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
@@ -33,15 +34,9 @@ SHORT_TOLERANCE = 1e-4  # docs/runtime.md: per simulation, runs of up to 5 s
 MEAN_TOLERANCE = 0.05  # 60-s means over 32 simulations: about 2.7 standard errors of their difference
 
 
-def _vulkan_usable() -> bool:
-    probe = "from runtime.taichi_env import ensure_init; ensure_init('vulkan')"
-    done = subprocess.run([sys.executable, "-c", probe], cwd=ROOT, capture_output=True, timeout=TIMEOUT)
-    return done.returncode == 0
-
-
 @pytest.fixture(scope="module")
 def vulkan() -> None:
-    if not _vulkan_usable():
+    if not arch_usable("vulkan"):
         if os.environ.get("BTLANG_REQUIRE_VULKAN") == "1":
             pytest.fail("BTLANG_REQUIRE_VULKAN=1, but no Vulkan device is usable (mesa-vulkan-drivers)")
         pytest.skip("no usable Vulkan device (Debian: apt-get install mesa-vulkan-drivers)")
@@ -83,6 +78,7 @@ import numpy as np
 from btlang.parser import parse
 from runtime.config import SimConfig
 from runtime.simulator import Simulator
+from runtime.taichi_env import arch_usable
 trees = [parse(open(f"examples/{name}").read()) for name in ("pusher.bt", "806768.bt")]
 sim = Simulator(SimConfig(robots=9, seconds=float(sys.argv[1])), max_sims=32, arch="vulkan", max_trees=2)
 runs = {}

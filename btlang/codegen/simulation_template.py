@@ -872,6 +872,16 @@ def zero_counts():
 CANARY = 2  # passes of simulate's last loop per launch (Simulator checks them)
 
 
+def loop_passes(iterations):
+    """Passes of one entry into a loop of ``iterations`` on lavapipe: one more, the exit test."""
+    return iterations + 1
+
+
+def sims_per_thread(n_sims):
+    """Simulations one GPU thread serves: ceil(n_sims / 65536) (Taichi's grid-stride loop)."""
+    return -(-n_sims // 65536)
+
+
 def loop_iterations_per_tick(tree_nodes, n_sims):
     """An upper bound on the loop passes one GPU thread runs per control step (``simulate``).
 
@@ -880,11 +890,9 @@ def loop_iterations_per_tick(tree_nodes, n_sims):
     lane is in it, and a ``range(k)`` loop costs k + 1 passes (the last one exits) even where every
     lane is masked. So each term below is a loop's worst case over lanes, per entry: ``tree_nodes`` is
     the largest loaded tree (the bytecode walker goes down and up each node at most once per tick),
-    and a thread serves ceil(n_sims / 65536) simulations (Taichi's grid-stride loop)."""
+    and a thread serves ``sims_per_thread(n_sims)`` simulations."""
 
-    def loop(iterations):
-        return iterations + 1
-
+    loop = loop_passes
     n, k = N_ROBOTS, N_IR
     sensing = loop(n) + n * (loop(k) + loop(n) + n * loop(k) + loop(k)  # sense_ir
                              + loop(n) + loop(n))  # sense_camera, sense_compass_rab
@@ -896,14 +904,14 @@ def loop_iterations_per_tick(tree_nodes, n_sims):
                + loop(N_SPOTS))  # relocate_disc: the spot search, in any sub-step of some lane
     physics = marking + loop(SUBSTEPS) + SUBSTEPS * substep + loop(n)  # loop(n): the idle exact step
     per_sim = 1 + sensing + control + physics  # 1: simulate's step loop
-    return per_sim * -(-n_sims // 65536)
+    return per_sim * sims_per_thread(n_sims)
 
 
 def launch_overhead(n_sims):
     """Loop passes of one launch besides its control steps: the step loop's exit, the canary and the
     grid-stride loop over simulations."""
-    per_thread = -(-n_sims // 65536)
-    return per_thread * (1 + CANARY + 1) + 2 * per_thread + 1
+    per_thread = sims_per_thread(n_sims)
+    return per_thread * (1 + loop_passes(CANARY)) + 2 * per_thread + 1  # per simulation: the step loop's exit
 
 
 def init_tables():
