@@ -18,10 +18,12 @@ x 256, 9 robots x 60 s, 84 generations, the real swarm on), then measures:
   ``elite`` best by the EA's lower bound, as the fresh step's candidates).
 
 Prints a table (markdown) and writes ``benchmarks/results/evolution.json``; every run
-directory stays under ``--work`` for ``btc runs show``. The README's main job, for example:
+directory stays under ``--work`` for ``btc runs show``. The README's main job, for example,
+against one other setting of the default EA:
 
-    python benchmarks/evolution.py --islands 4 --pop 128 --seconds 30 --generations 84 \
-        --no-real-swarm --seeds 1 2 3 --out benchmarks/results/evolution_readme.json
+    python benchmarks/evolution.py --ea default --variant mixed "--ea default --start mixed" \
+        --islands 6 --pop 128 --generations 79 --seeds 1 2 3 4 5 \
+        --out benchmarks/results/evolution_readme.json
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ import argparse
 import json
 import os
 import platform
+import shlex
 import subprocess
 import sys
 import tempfile
@@ -60,7 +63,7 @@ def evolve(ea: str, seed: int, args, work: Path) -> tuple[Path, float]:
     out = work / f"{ea}-s{seed}"
     if (out / "best.bt").exists() and args.reuse:
         return out, float("nan")
-    cmd = [*BTC, "evolve", "--ea", ea, "--seed", str(seed), "--out", str(out), "--quiet",
+    cmd = [*BTC, "evolve", *args.variants[ea], "--seed", str(seed), "--out", str(out), "--quiet",
            "--islands", str(args.islands), "--pop", str(args.pop), "--seconds", f"{args.seconds:g}",
            "--generations", str(args.generations), "--fresh", str(args.fresh)]
     if args.no_real_swarm:
@@ -146,7 +149,10 @@ def table(rows: list[dict], baseline: dict) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--ea", nargs="+", default=["paper", "default"])
+    p.add_argument("--ea", nargs="+", default=None, help="EAs to compare (default: paper default)")
+    p.add_argument("--variant", nargs=2, action="append", default=[], metavar=("LABEL", "ARGS"),
+                   help='a further setting to compare, named LABEL: btc evolve ARGS, e.g. '
+                        '--variant mixed "--ea default --start mixed" (repeatable)')
     p.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3])
     p.add_argument("--islands", type=int, default=9)
     p.add_argument("--pop", type=int, default=256)
@@ -160,6 +166,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--reuse", action="store_true", help="measure runs already in --work instead of evolving")
     p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "evolution.json")
     args = p.parse_args(argv)
+    if args.ea is None:
+        args.ea = [] if args.variant else ["paper", "default"]
+    args.variants = {ea: ["--ea", ea] for ea in args.ea}
+    args.variants |= {label: shlex.split(a) for label, a in args.variant}
+    if len(args.variants) < len(args.ea) + len(args.variant):
+        p.error("every EA and --variant needs its own label")
+    args.ea = list(args.variants)
     work = args.work or Path(tempfile.mkdtemp(prefix="btlang-evolution-"))
     work.mkdir(parents=True, exist_ok=True)
     print(f"{len(args.ea)} EAs x {len(args.seeds)} seeds: {args.islands} islands x {args.pop}, "
@@ -175,7 +188,8 @@ def main(argv: list[str] | None = None) -> int:
     print(text)
     result = {"machine": f"{platform.machine()} {os.cpu_count()}-core {platform.system()}",
               "python": sys.version.split()[0], "settings": {k: (str(v) if isinstance(v, Path) else v)
-                                                             for k, v in vars(args).items()},
+                                                             for k, v in vars(args).items()
+                                                             if k != "variant"},
               "measure_seed": MEASURE_SEED, "pusher": baseline, "paper": PAPER, "paper_table2": PAPER_TABLE2,
               "runs": rows, "table": text}
     args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -25,12 +25,39 @@ class Node:
     args: tuple = ()
     key: int | None = None
     _hash: int = field(default=0, compare=False, repr=False)
-    # the child arguments, computed once: tree walks read them millions of times per run
+    # Facts about the subtree, computed once from the children's (evolution reads them
+    # millions of times per run): the child arguments, the node and leaf counts, the
+    # randomness keys, and whether the keys are already as ``assign_keys(unique=True)``
+    # leaves them (every probabilistic node keyed, no key twice, no key elsewhere).
     _children: tuple = field(default=(), compare=False, repr=False)
+    _size: int = field(default=1, compare=False, repr=False)
+    _leaves: int = field(default=1, compare=False, repr=False)
+    _keys: frozenset = field(default=frozenset(), compare=False, repr=False)
+    _keys_unique: bool = field(default=True, compare=False, repr=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "_hash", hash((self.op, self.args, self.key)))
-        object.__setattr__(self, "_children", tuple(a for a in self.args if isinstance(a, Node)))
+        setattr_ = object.__setattr__
+        setattr_(self, "_hash", hash((self.op, self.args, self.key)))
+        kids = tuple(a for a in self.args if isinstance(a, Node))
+        setattr_(self, "_children", kids)
+        kind = NODES.get(self.op)
+        own_ok = (self.key is not None) == (kind is not None and kind.stochastic)
+        if not kids:
+            if self.key is not None:
+                setattr_(self, "_keys", frozenset((self.key,)))
+            if not own_ok:
+                setattr_(self, "_keys_unique", False)
+            return
+        setattr_(self, "_size", 1 + sum(c._size for c in kids))
+        setattr_(self, "_leaves", sum(c._leaves for c in kids))
+        keyed = [c._keys for c in kids if c._keys]
+        unique = own_ok and all(c._keys_unique for c in kids)
+        if self.key is not None or keyed:
+            keys = frozenset().union(*keyed, () if self.key is None else (self.key,))
+            unique = unique and len(keys) == sum(map(len, keyed)) + (self.key is not None)
+            setattr_(self, "_keys", keys)
+        if not unique:
+            setattr_(self, "_keys_unique", False)
 
     def __hash__(self) -> int:
         return self._hash
@@ -91,7 +118,37 @@ def iter_with_paths(tree: Node, path: tuple[int, ...] = ()) -> Iterator[tuple[tu
 
 
 def node_count(tree: Node) -> int:
-    return sum(1 for _ in iter_preorder(tree))
+    return tree._size
+
+
+def leaf_count(tree: Node) -> int:
+    """Nodes without child nodes."""
+    return tree._leaves
+
+
+def nth_path(tree: Node, k: int, leaf: bool) -> tuple[int, ...]:
+    """The path of the ``k``-th leaf (``leaf``) or inner node (not ``leaf``) in preorder,
+    counting from 0; found through the cached counts, without walking the whole tree."""
+    path: list[int] = []
+    n = tree
+    while True:
+        if not n._children:
+            if leaf and k == 0:
+                return tuple(path)
+            raise IndexError(f"no {'leaf' if leaf else 'inner node'} number {k} in the tree")
+        if not leaf:
+            if k == 0:
+                return tuple(path)
+            k -= 1
+        for i, c in enumerate(n._children):
+            count = c._leaves if leaf else c._size - c._leaves
+            if k < count:
+                path.append(i)
+                n = c
+                break
+            k -= count
+        else:
+            raise IndexError(f"no {'leaf' if leaf else 'inner node'} number {k} in the tree")
 
 
 def depth(tree: Node) -> int:
@@ -116,7 +173,7 @@ def replace_subtree(tree: Node, path: tuple[int, ...], new: Node) -> Node:
 
 
 def keys_in(tree: Node) -> set[int]:
-    return {n.key for n in iter_preorder(tree) if n.key is not None}
+    return set(tree._keys)
 
 
 def assign_keys(tree: Node, unique: bool = False) -> Node:
@@ -127,6 +184,8 @@ def assign_keys(tree: Node, unique: bool = False) -> Node:
     holders of the same key get fresh keys too, so every probabilistic node draws
     its own random numbers, and keys on other nodes are dropped.
     """
+    if unique and tree._keys_unique:
+        return tree
     used = {n.key for n in iter_preorder(tree) if n.key is not None and (n.kind.stochastic or not unique)}
     kept: set[int] = set()
     counter = [1]

@@ -45,6 +45,19 @@ def test_numbers_keep_their_sign_bits(tree: Node):
     assert signs(again) == signs(tree)
 
 
+def test_equal_trees_that_differ_in_a_zeros_sign_each_print_their_own_text():
+    """The printer (and evolution's tree_text) cache texts; -0 == 0 must not share one."""
+    from btlang.evolution.individual import tree_text
+
+    for first, second in (("0", "-0"), ("-0", "0")):
+        a = parse(f"(seq (mulas vgoal vblue {first}) bfront)")
+        b = parse(f"(seq (mulas vgoal vblue {second}) bfront)")
+        assert a == b
+        for show in (to_text, tree_text):
+            assert (show(a), show(b)) == (f"(seq (mulas vgoal vblue {first}) bfront)",
+                                          f"(seq (mulas vgoal vblue {second}) bfront)")
+
+
 @pytest.mark.parametrize(
     ("written", "canonical"),
     [

@@ -4,6 +4,8 @@ the law's two sides ticking identically inside random contexts."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -147,6 +149,17 @@ def test_law_names_are_unique_and_documented():
     names = [r.name for r in RULES]
     assert len(names) == len(set(names))
     assert all(r.law for r in RULES)
+
+
+def test_the_law_table_in_the_docs_is_the_rule_table():
+    """docs/reducer.md's table, row for row, is what RULES says (every name, pattern,
+    replacement, guard and law text; ``btc reduce --explain`` prints the same law texts)."""
+    from btlang.reducer.report import law_table
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "reducer.md").read_text(encoding="utf-8")
+    section = text.split("\n## Laws\n", 1)[1].split("\n#", 1)[0]
+    rows = [line for line in section.splitlines() if line.startswith("|")]
+    assert rows == law_table()
 
 
 @pytest.mark.parametrize("name", sorted(EXAMPLES))

@@ -33,13 +33,13 @@ it, so that component is unchanged bit for bit.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 
 from btlang import f32math as fm
-from btlang.ast import Node
+from btlang.ast import Node, node_count
 from btlang.errors import BtlangError
-from btlang.interpreter import flatten
 from btlang.nodes import COMPONENT_KINDS, NODES, REGISTERS, split_component
 
 # ---- per-kind Taichi snippets ---------------------------------------------------------------
@@ -202,50 +202,82 @@ class Bytecode:
     slot: np.ndarray  # int32 [T, L]
 
 
+@dataclass(frozen=True)
+class _KindPlan:
+    """What encoding needs to know of a node kind, read once from the node table."""
+
+    opcode: int
+    memory: bool
+    writes: bool
+    stochastic: bool
+    has_registers: bool  # a W, V, X or S operand
+
+
+@cache
+def _plan(op: str) -> _KindPlan:
+    kind = NODES[op]
+    return _KindPlan(kind.opcode, kind.memory, kind.writes, kind.stochastic,
+                     any(c in COMPONENT_KINDS or c in ("W", "V") for c in kind.params))
+
+
 def _encode(tree: Node, max_nodes: int, max_mem: int):
-    flat = flatten(tree)
-    n = len(flat)
+    """One tree's rows: nodes in preorder, each naming its parent, first child and next
+    sibling by preorder index (-1: none)."""
+    n = node_count(tree)
     if n > max_nodes:
         raise BtlangError(f"tree has {n} nodes; the simulator holds at most {max_nodes} (Limits.max_nodes)")
-    code = np.zeros((n, 4), np.int32)
-    arg = np.zeros((n, 4), np.int32)
-    num = np.zeros((n, 3), np.float32)
-    slot = np.zeros(n, np.int32)
-    code[:, 1:] = -1
+    code = [[0, -1, -1, -1] for _ in range(n)]
+    arg = [[0, 0, 0, 0] for _ in range(n)]
+    num: list[list] = [[0.0, 0.0, 0.0] for _ in range(n)]  # float32 values, converted once
+    slot = [0] * n
     n_mem = 0
-    for fnode in flat:
-        i, node = fnode.index, fnode.node
-        kind = node.kind
-        code[i, 0] = kind.opcode
-        if fnode.children:
-            code[i, 2] = fnode.children[0]
-            for a, b in zip(fnode.children, fnode.children[1:] + (-1,), strict=False):
-                code[a, 1] = i
-                code[a, 3] = b
-        if kind.memory:
+    stack: list[tuple[Node, int]] = [(tree, 0)]
+    while stack:
+        node, i = stack.pop()
+        plan = _plan(node.op)
+        row = code[i]
+        row[0] = plan.opcode
+        kids = node.children
+        if kids:
+            first = i + 1
+            at = first
+            placed = []
+            for c in kids:
+                placed.append((c, at))
+                code[at][1] = i
+                at += node_count(c)
+                code[placed[-1][1]][3] = at if len(placed) < len(kids) else -1
+            row[2] = first
+            stack.extend(reversed(placed))
+        if plan.memory:
             slot[i] = n_mem
             n_mem += 1
-        regs, comps = _register_operands(node)
-        nums = [p for p in node.params if not isinstance(p, str)]
-        if kind.writes:
-            arg[i, 0] = regs.pop(0)
-        for j, reg in enumerate(regs):
-            arg[i, 1 + j] = reg
-        if comps is not None:
-            arg[i, 3] = comps
+        if len(kids) == len(node.args) and not plan.stochastic:
+            continue
+        a = arg[i]
+        if plan.has_registers:
+            regs, comps = _register_operands(node)
+            if plan.writes:
+                a[0] = regs.pop(0)
+            for j, reg in enumerate(regs):
+                a[1 + j] = reg
+            if comps is not None:
+                a[3] = comps
+        nums = [p for p in node.args if not isinstance(p, (str, Node))]
         if node.op == "repeat":
-            arg[i, 3] = int(nums[0])
-        elif kind.stochastic:
-            arg[i, 3] = node.key or 0
+            a[3] = int(nums[0])
+        elif plan.stochastic:
+            a[3] = node.key or 0
         if node.op in ("movcv", "rotav"):
             angle = nums[-1]
-            num[i, 0] = np.float32(nums[0]) if node.op == "movcv" else 0.0
-            num[i, 1], num[i, 2] = fm.cos_sin_deg(angle)
+            num[i][0] = np.float32(nums[0]) if node.op == "movcv" else 0.0
+            num[i][1], num[i][2] = fm.cos_sin_deg(angle)
         elif nums and node.op != "repeat":
-            num[i, 0] = np.float32(nums[0])
+            num[i][0] = np.float32(nums[0])
     if n_mem > max_mem:
         raise BtlangError(f"tree has {n_mem} memory nodes; the simulator holds at most {max_mem}")
-    return code, arg, num, slot
+    return (np.array(code, np.int32), np.array(arg, np.int32), np.array(num, np.float32),
+            np.array(slot, np.int32))
 
 
 def _register_operands(node: Node) -> tuple[list[int], int | None]:

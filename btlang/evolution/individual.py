@@ -18,7 +18,7 @@ from btlang.parser import parse, to_text
 
 ID_STRIDE = 10**9  # id = island * ID_STRIDE + serial
 ONE_LINE = 10**9  # printer width that keeps a tree on one line
-TEXT_CACHE = 1 << 15  # trees whose text is kept (a few generations of nine islands)
+TEXT_CACHE = 1 << 15  # migrant texts whose parsed tree is kept (a few generations of nine islands)
 
 
 def make_id(island: int, serial: int) -> int:
@@ -29,12 +29,19 @@ def island_of(individual_id: int) -> int:
     return individual_id // ID_STRIDE
 
 
-@lru_cache(maxsize=TEXT_CACHE)
 def tree_text(tree: Node) -> str:
     """The canonical one-line text of a tree (what checkpoints, migrants and the store keep).
-    Cached: an individual's tree is printed every generation by the store, the checkpoint
-    and migration, and trees are immutable."""
+    An individual's tree is printed every generation by the store, the checkpoint and
+    migration: the printer caches one-line texts by node identity, so this is a lookup.
+    (Not an ``lru_cache``: equal trees may print differently, ``0`` and ``-0``.)"""
     return to_text(tree, width=ONE_LINE)
+
+
+@lru_cache(maxsize=TEXT_CACHE)
+def parse_tree_text(text: str, origin: str) -> Node:
+    """``parse(text, origin)``, cached: the same migrant tree arrives generation after
+    generation, and a parsed tree is an immutable value. Errors are not cached."""
+    return parse(text, origin)
 
 
 def lower_confidence(n_evals: int, mean: float | None, var: float | None, z: float = 1.96) -> float:

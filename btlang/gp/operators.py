@@ -9,9 +9,11 @@ operator whose result would exceed it retries, then returns its input.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
-from btlang.ast import Node, get_subtree, iter_with_paths, node_count
+from btlang.ast import Node, get_subtree, leaf_count, node_count, nth_path
 from btlang.gp.config import DEFAULT_GP, SIZE_LIMIT, GPConfig
 from btlang.gp.generate import random_tree
 from btlang.gp.keys import fresh_keys, graft
@@ -23,13 +25,11 @@ Path = tuple[int, ...]
 def pick_point(rng: np.random.Generator, tree: Node, config: GPConfig = DEFAULT_GP) -> Path:
     """A random node's path: an inner node with probability ``inner_point_prob``
     (when the tree has one), else a leaf; uniform within each class (Koza)."""
-    inner: list[Path] = []
-    leaves: list[Path] = []
-    for path, n in iter_with_paths(tree):
-        (inner if n.children else leaves).append(path)
-    if inner and rng.random() < config.inner_point_prob:
-        return choice(rng, inner)
-    return choice(rng, leaves)
+    n_leaves = leaf_count(tree)
+    n_inner = node_count(tree) - n_leaves
+    if n_inner and rng.random() < config.inner_point_prob:
+        return nth_path(tree, int(rng.integers(n_inner)), leaf=False)
+    return nth_path(tree, int(rng.integers(n_leaves)), leaf=True)
 
 
 def crossover(
@@ -45,16 +45,20 @@ def crossover(
     return a
 
 
-def arg_codes(node: Node) -> list[str]:
+def arg_codes(node: Node) -> tuple[str, ...]:
     """The signature code of each of ``node``'s arguments (``C+`` expanded)."""
-    sig = node.kind.signature
+    return _arg_codes(node.kind.signature, len(node.args))
+
+
+@lru_cache(maxsize=1024)
+def _arg_codes(sig: tuple[str, ...], n_args: int) -> tuple[str, ...]:
     codes: list[str] = []
     for code in sig:
         if code == "C+":
-            codes.extend(["C"] * (len(node.args) - (len(sig) - 1)))
+            codes.extend(["C"] * (n_args - (len(sig) - 1)))
         else:
             codes.append(code)
-    return codes
+    return tuple(codes)
 
 
 def mutate_params(
@@ -64,19 +68,33 @@ def mutate_params(
     clipped to the legal range (K, A, P), a step of one (N), or another register
     (W, V) or register component (X, S) of the same kind."""
 
+    rand = rng.random
+
     def walk(n: Node) -> Node:
-        args: list = []
-        for code, arg in zip(arg_codes(n), n.args, strict=True):
+        if not n.args:
+            return n
+        args: list | None = None
+        new: Node | str | float | int
+        kind = n.kind
+        codes = _arg_codes(kind.signature, len(n.args)) if kind.variadic else kind.signature
+        for i, (code, arg) in enumerate(zip(codes, n.args, strict=True)):
             if code == "C":
-                args.append(walk(arg))
-            elif rng.random() >= p:
-                args.append(arg)
-            elif code in NAME_KINDS:
-                args.append(other_register(rng, code, arg))
+                new = walk(arg)  # a child returned anew always differs
+                if new is arg:
+                    continue
+            elif rand() >= p:
+                continue
             else:
-                args.append(perturb_number(rng, code, arg, config))
-        new = tuple(args)
-        return n if new == n.args else Node(n.op, new, n.key)
+                if code in NAME_KINDS:
+                    new = other_register(rng, code, arg)
+                else:
+                    new = perturb_number(rng, code, arg, config)
+                if new == arg:  # a parameter may come back the same
+                    continue
+            if args is None:
+                args = list(n.args)
+            args[i] = new
+        return n if args is None else Node(n.op, tuple(args), n.key)
 
     return walk(tree)
 
@@ -88,17 +106,27 @@ def mutate_point(
     with the same signature, keeping its arguments (a node without such a kind
     stays). A node that becomes probabilistic gets a fresh key."""
 
+    rand = rng.random
+
     def walk(n: Node) -> Node:
         op, key = n.op, n.key
-        if rng.random() < p:
+        if rand() < p:
             others = same_signature(n.kind, config)
             if others:
                 new_kind = choice(rng, others)
                 op, key = new_kind.name, (key if new_kind.stochastic else None)
-        args = tuple(walk(a) if isinstance(a, Node) else a for a in n.args)
-        if op == n.op and args == n.args:
-            return n
-        return Node(op, args, key)
+        args: list | None = None
+        if n.children:
+            for i, a in enumerate(n.args):
+                if isinstance(a, Node):
+                    new = walk(a)
+                    if new is not a:
+                        if args is None:
+                            args = list(n.args)
+                        args[i] = new
+        if args is None:
+            return n if op == n.op else Node(op, n.args, key)
+        return Node(op, tuple(args), key)
 
     return fresh_keys(walk(tree))
 

@@ -33,12 +33,39 @@ def format_number(x: float | int) -> str:
 
 
 def _flat(node: Node, names: dict[Node, str]) -> str:
+    if not names:
+        return _flat_plain(node)
     if node in names:
         return names[node]
+    return _join(node, [_flat(a, names) if isinstance(a, Node) else a for a in node.args])
+
+
+_PLAIN: dict[int, tuple[Node, str]] = {}  # id(node) -> (node, its one-line text)
+_PLAIN_MAX = 1 << 16
+
+
+def _flat_plain(node: Node) -> str:
+    """One-line text without defines, cached by identity: evolution prints every new tree,
+    and most of its subtrees are the very objects of trees printed before. (Not by equality:
+    ``0.0 == -0.0``, and the two print differently.) The entry holds the node, so its id
+    cannot be reused while cached."""
+    hit = _PLAIN.get(id(node))
+    if hit is not None and hit[0] is node:
+        return hit[1]
+    text = _join(node, [_flat_plain(a) if isinstance(a, Node) else a for a in node.args])
+    if len(_PLAIN) >= _PLAIN_MAX:
+        _PLAIN.clear()
+    _PLAIN[id(node)] = (node, text)
+    return text
+
+
+def _join(node: Node, args: list) -> str:
+    """``node`` on one line, its child arguments already printed (``args``: texts for the
+    children, the parameters themselves)."""
     parts = [node.op]
-    for a in node.args:
-        if isinstance(a, Node):
-            parts.append(_flat(a, names))
+    for a, original in zip(args, node.args, strict=True):
+        if isinstance(original, Node):
+            parts.append(a)
         elif isinstance(a, str):
             parts.append(a)
         else:

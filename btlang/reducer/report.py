@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from btlang.reducer.driver import Reduction
-from btlang.reducer.rules import rule_named
+from btlang.reducer.rules import RULES, Rule, rule_named
 
 
 def explain(r: Reduction) -> list[str]:
@@ -23,3 +23,20 @@ def explain(r: Reduction) -> list[str]:
     for name, count in sorted(r.fired.items(), key=lambda kv: (-kv[1], kv[0])):
         lines.append(f"; {name.ljust(width)}  {count:5d}  {rule_named(name).law}")
     return lines
+
+
+def law_table(rules: tuple[Rule, ...] | list[Rule] = RULES) -> list[str]:
+    """The rows of the law table in ``docs/reducer.md`` (markdown, in the order the laws are
+    tried): name, pattern, replacement (a pattern, or the function that computes it), guard
+    (the function, or "status check" for the guards that exclude a status), and the law."""
+
+    def fn(f) -> str:
+        name = f.__name__
+        return "status check" if name == "<lambda>" else f"`{name.lstrip('_')}`"
+
+    rows = ["| law | pattern | replacement | guard | why it is an identity |", "|---|---|---|---|---|"]
+    for r in rules:
+        rhs = f"`{r.rhs}`" if isinstance(r.rhs, str) else f"computed ({fn(r.rhs)})"
+        guard = fn(r.guard) if r.guard is not None else ""
+        rows.append(f"| `{r.name}` | `{r.lhs}` | {rhs} | {guard} | {r.law} |")
+    return rows
