@@ -169,8 +169,11 @@ class SimConfig:
     def __post_init__(self) -> None:
         if not 1 <= self.robots <= self.limits.max_robots:
             raise BtlangError(f"swarm size must be 1..{self.limits.max_robots}, got {self.robots}")
-        if self.seconds <= 0 or self.dt <= 0:
-            raise BtlangError("seconds and dt must be positive")
+        if not (math.isfinite(self.dt) and self.dt > 0):
+            raise BtlangError(f"the control step dt must be a positive number of seconds, got {self.dt:g}")
+        if not (math.isfinite(self.seconds) and self.seconds >= self.dt):
+            raise BtlangError(f"seconds must be a finite number, at least one control step ({self.dt:g} s), "
+                              f"got {self.seconds:g}")
         if self.start not in STARTS:
             raise BtlangError(f"start must be one of {', '.join(STARTS)}, got {self.start!r}")
         profile(self.profile)

@@ -63,6 +63,22 @@ def test_check_non_utf8(tmp_path, capsys):
     assert run(capsys, "check", p) == (1, "", f"{p}:1:6: error: file is not valid UTF-8: invalid byte 0xe9\n")
 
 
+def test_check_refuses_an_endless_device_and_an_oversized_file(tmp_path, capsys):
+    huge = tmp_path / "huge.bt"
+    huge.write_bytes(b"; " + b"x" * (8 * 1024 * 1024) + b"\nsuccess\n")
+    limit = "error: file is larger than 8 MiB, the most a btlang file may hold\n"
+    expected = f"/dev/zero:1:1: {limit}{huge}:1:1: {limit}"
+    assert run(capsys, "check", "/dev/zero", str(huge)) == (1, "", expected)
+
+
+def test_reduce_reads_stdin(monkeypatch, capsys):
+    import io
+    import sys
+
+    monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(b"(seq bfront (invert failure))")))
+    assert run(capsys, "reduce", "-") == (0, "bfront\n", "")
+
+
 def test_check_reads_stdin(monkeypatch, capsys):
     import io
     import sys

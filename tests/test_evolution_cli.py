@@ -79,6 +79,15 @@ def test_bad_settings_are_clear_errors(tmp_path, capsys):
     assert evolve("--resume", str(tmp_path / "missing")) == 1
     assert "no run store" in capsys.readouterr().err
     assert evolve("--resume", str(tmp_path), "--pop", "8") == 2
+    for flag, value, words in (("--minutes", "inf", "minutes must be a positive, finite number"),
+                               ("--seconds", "inf", "seconds must be a finite number"),
+                               ("--seconds", "nan", "seconds must be a finite number"),
+                               ("--seconds", "0.01", "at least one control step (0.1 s)")):
+        out = tmp_path / f"bad{flag}{value}"
+        assert evolve(flag, value, "--out", str(out)) == 1
+        err = capsys.readouterr().err
+        assert words in err and "internal error" not in err
+        assert not out.exists()  # nothing to trip a retry ("already holds a run")
 
 
 def test_the_ea_is_chosen_by_name_and_kept_by_the_run(tmp_path, capsys):
@@ -112,3 +121,46 @@ def test_the_ea_is_chosen_by_name_and_kept_by_the_run(tmp_path, capsys):
     assert evolve(*TINY, "--p-crossover", "0.8", "--p-mutant", "0.5", "--out", str(tmp_path / "w")) == 1
     assert "p_crossover + p_mutant must be at most 1" in capsys.readouterr().err
     assert not (tmp_path / "w").exists()
+
+
+def test_sigterm_stops_btc_evolve_after_the_generation_and_resume_finishes(tmp_path):
+    """SIGTERM (a batch system's stop) is a first Ctrl-C: the run stops after the generation in
+    progress, its store says interrupted, not running, and --resume finishes it."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "run"
+    total = 40  # 8 s at the pace: far more than the signal needs to arrive after generation 3
+    cmd = [sys.executable, "-m", "btlang.cli.main", "evolve", "--islands", "1", "--pop", "6", "--seconds", "1",
+           "--robots", "2", "--generations", str(total), "--no-real-swarm", "--fresh", "0", "--quiet",
+           "--bind", "tcp://127.0.0.1:0", "--pace", "0.2", "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 120
+
+    def recorded() -> int:
+        if not (out / "checkpoint.json").exists():
+            return 0
+        try:
+            return int(json.loads((out / "checkpoint.json").read_text())["generation"])
+        except (ValueError, KeyError):
+            return 0  # caught between two writes: the rename is atomic, but be safe
+
+    while recorded() < 3:
+        assert proc.poll() is None and time.monotonic() < deadline
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=120) == 130
+    err = proc.stderr.read().decode() if proc.stderr else ""
+    assert "Traceback" not in err
+    store = RunStore.open(out)
+    stopped_at = len(store.generations())
+    assert store.info()["status"] == "interrupted"
+    store.close(status=None)
+    assert 3 <= stopped_at < total
+    assert evolve("--resume", str(out), "--quiet") == 0
+    store = RunStore.open(out)
+    assert [g["generation"] for g in store.generations()] == list(range(total))
+    assert store.info()["status"] == "finished"
+    store.close(status=None)

@@ -15,6 +15,7 @@ import sys
 from btlang.ast import Program, depth, node_count
 from btlang.errors import BtlangError
 from btlang.parser import parse_program
+from btlang.parser.parser import read_bounded
 
 STDIN = "-"
 
@@ -22,10 +23,10 @@ STDIN = "-"
 def read_source(path: str) -> bytes:
     """The bytes of ``path`` (``-``: standard input), or a BtlangError naming the file."""
     if path == STDIN:
-        return sys.stdin.buffer.read()
+        return read_bounded(sys.stdin.buffer, display_name(path))
     try:
         with open(path, "rb") as f:
-            return f.read()
+            return read_bounded(f, path)
     except IsADirectoryError:
         raise BtlangError(f"{path}: error: is a directory, expected a .bt file") from None
     except OSError as e:

@@ -10,10 +10,10 @@ that produced it. Without ``-o`` the source goes to standard output.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 
 from btlang.cli.cmd_check import load_program
+from btlang.cli.outputs import guard_output, write_text_atomic
 from btlang.errors import BtlangError
 from runtime.config import PROFILES, SimConfig, load_model
 
@@ -46,6 +46,8 @@ def source_for(tree, config: SimConfig, sims: int, origin: str, model_file: str 
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.output:
+        guard_output(args.output, [args.file, args.model])
     tree = load_program(args.file).root
     if not 1 <= args.robots <= 16 or args.sims < 1:
         raise BtlangError("--robots must be 1..16 and --sims at least 1")
@@ -55,12 +57,6 @@ def run(args: argparse.Namespace) -> int:
     if not args.output:
         sys.stdout.write(src)
         return 0
-    tmp = f"{args.output}.{os.getpid()}.tmp"
-    try:
-        with open(tmp, "w") as f:
-            f.write(src)
-        os.replace(tmp, args.output)
-    except OSError as e:
-        raise BtlangError(f"{args.output}: cannot write: {e.strerror}") from None
+    write_text_atomic(args.output, src)
     print(f"wrote {args.output} ({src.count(chr(10))} lines)")
     return 0

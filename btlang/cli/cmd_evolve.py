@@ -140,6 +140,8 @@ def _progress_line(evo, summary) -> str:
     text += f"{summary.sims_per_second:6.0f} sims/s  {summary.wall_seconds:5.1f}s"
     if evo.bridge is not None:
         text += f"  net in {summary.remote_in}"
+    if summary.rejected:
+        text += f"  rejected {summary.rejected} migrants"
     for seg in summary.segments:
         text += f"  [real segment {seg.segment}: f={seg.f_real:+.3f}]"
     return text
@@ -320,7 +322,7 @@ def run(args: argparse.Namespace) -> int:
             store.close("failed")
             raise
     stopper = Stopper("btc evolve: stopping after this generation (Ctrl-C again to abandon it)")
-    previous = signal.signal(signal.SIGINT, stopper)
+    previous = {s: signal.signal(s, stopper) for s in (signal.SIGINT, signal.SIGTERM)}  # SIGTERM as Ctrl-C
     start = time.perf_counter()
     status = "finished"
     try:
@@ -347,7 +349,8 @@ def run(args: argparse.Namespace) -> int:
         status = "failed"
         raise
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
         evo.close()
         store.close(status)
     fresh = _fresh(out, args.fresh, args.quiet)

@@ -92,7 +92,8 @@ class IslandRun:
         wall = time.perf_counter() - start
         n = len(report.population) * self.config.evaluations  # simulations run
         stats = dict(report.stats, best_fitness=report.best.mean, wall_time=wall,
-                     sims_per_s=n / wall if wall > 0 else 0.0)
+                     sims_per_s=n / wall if wall > 0 else 0.0,
+                     network_rejected=dict(sorted(getattr(self.transport, "rejected", {}).items())))
         self.store.record_generation(self.island.index, report.generation, report.population, report.best.id,
                                      report.migrants_in, stats)
         self.checkpoint()
@@ -137,12 +138,13 @@ def load_checkpoint(directory: Path) -> dict:
 def _progress_line(run: IslandRun, report, wall: float) -> str:
     total = run.config.total_generations
     heard = sum(len(q) for q in run.island.heard.values())
+    rejected = sum(run.island.rejected.values()) + sum(getattr(run.transport, "rejected", {}).values())
     return (f"island {report.island} gen {report.generation + 1:>3}/{total}  "
             f"mean {report.mean_fitness:+.3f}  "
             f"best {report.best.mean:+.3f}  migrants in {len(report.migrants_in)}  heard {heard} "
             f"from {len(run.island.heard)} islands  "
             f"{len(report.population) * run.config.evaluations / max(wall, 1e-9):7.0f} sims/s  "
-            f"{wall:5.1f}s")
+            f"{wall:5.1f}s" + (f"  rejected {rejected} migrants" if rejected else ""))
 
 
 def _open(args: argparse.Namespace):

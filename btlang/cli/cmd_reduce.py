@@ -10,13 +10,13 @@ prefix and printed without it when the prefix survives).
 from __future__ import annotations
 
 import argparse
-import os
 import sys
-import tempfile
 
 from btlang.ast import Node, strip_prefix, with_prefix
-from btlang.errors import BtlangError
-from btlang.parser import parse_file, to_text
+from btlang.cli.cmd_check import load_program
+from btlang.cli.outputs import guard_output, write_text_atomic
+from btlang.errors import UsageError
+from btlang.parser import to_text
 from btlang.reducer.driver import DEFAULT_STEP_LIMIT, reduce_tree
 from btlang.reducer.report import explain
 
@@ -32,25 +32,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def read_tree(path: str) -> Node:
-    try:
-        return parse_file(path).root
-    except OSError as e:
-        raise BtlangError(f"cannot read {path}: {e.strerror}") from None
-
-
-def write_atomic(path: str, text: str) -> None:
-    folder = os.path.dirname(os.path.abspath(path))
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".bt", dir=folder)
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except OSError as e:
-        raise BtlangError(f"cannot write {path}: {e.strerror}") from None
+    """The root tree of ``path`` (``-``: standard input), read as every command reads a file."""
+    return load_program(path).root
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.step_limit < 0:
+        raise UsageError(f"--step-limit must be 0 or more, found {args.step_limit}")
+    if args.output:
+        guard_output(args.output, [args.file])
     tree = read_tree(args.file)
     full = with_prefix(tree) if args.evolved else tree
     r = reduce_tree(full, step_limit=args.step_limit)
@@ -63,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
     if args.explain:
         sys.stdout.write("\n".join(explain(r)) + "\n")
     if args.output:
-        write_atomic(args.output, text)
+        write_text_atomic(args.output, text)
     else:
         sys.stdout.write(text)
     return 0

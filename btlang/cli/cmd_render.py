@@ -12,6 +12,7 @@ import os
 
 import numpy as np
 
+from btlang.cli.outputs import guard_output
 from btlang.errors import BtlangError
 
 
@@ -94,6 +95,7 @@ def run(args: argparse.Namespace) -> int:
 
     if not os.path.exists(args.log):
         raise BtlangError(f"{args.log}: no such file")
+    guard_output(args.output, [args.log])
     log = TrajectoryLog.load(args.log)
     try:
         render(log, args.output, args.dpi)

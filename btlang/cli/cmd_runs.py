@@ -17,6 +17,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import TextIO
 
+from btlang.cli.outputs import guard_output
 from btlang.errors import BtlangError, UsageError
 from btlang.evolution.store import DB_NAME, RunStore, find_runs
 
@@ -245,6 +246,8 @@ def _write_csv(stores: list[RunStore], table: str, out: TextIO) -> None:
 
 
 def cmd_export(args: argparse.Namespace) -> int:
+    if args.output is not None:
+        guard_output(args.output)
     stores = open_stores(args.run)
     try:
         if args.output is None:

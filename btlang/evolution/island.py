@@ -24,7 +24,7 @@ is part of ``state()`` so a checkpointed island continues exactly.
 
 from __future__ import annotations
 
-from collections import deque
+from collections import Counter, deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -33,11 +33,10 @@ import numpy as np
 
 from btlang.ast import Node
 from btlang.evolution.config import EAConfig
-from btlang.evolution.individual import Individual, lower_confidence, make_id, tree_text
+from btlang.evolution.individual import Individual, lower_confidence, make_id, parse_tree_text, tree_text
 from btlang.evolution.operators import Operators, gp_operators
 from btlang.evolution.scenarios import scenario_ids
 from btlang.evolution.selection import fittest, ranked, tournament
-from btlang.parser import parse
 
 Evaluate = Callable[[list[Node], np.ndarray], np.ndarray]
 
@@ -54,12 +53,14 @@ class GenerationReport:
     max_fitness: float  # largest fresh evaluation
     migrants_in: list = field(default_factory=list)  # the Migrant objects that were inserted
     unchanged: int = 0  # individuals that were also in the previous generation
+    rejected: dict = field(default_factory=dict)  # migrants refused on arrival so far, by reason
 
     @property
     def stats(self) -> dict:
         return {"mean_fitness": self.mean_fitness, "max_fitness": self.max_fitness,
                 "best_mean": self.best.mean, "best_lcb95": self.best.lcb95, "best_n_evals": self.best.n_evals,
-                "unchanged": self.unchanged, "migrants_in": len(self.migrants_in)}
+                "unchanged": self.unchanged, "migrants_in": len(self.migrants_in),
+                "migrants_rejected": dict(self.rejected)}
 
 
 class Island:
@@ -73,6 +74,7 @@ class Island:
         self.generation = 0  # the generation the current population is (to be) evaluated in
         self.serial = 0
         self.heard: dict[int, deque] = {}
+        self.rejected: Counter[str] = Counter()  # migrants refused on arrival, by reason
         self._previous_ids: set[int] = set()
         self.population: list[Individual] = []
         self._last_fresh: np.ndarray = np.zeros(0)
@@ -139,10 +141,24 @@ class Island:
                        mean=b.mean, var=b.var, generation=self.generation)
 
     def hear(self, migrants: Sequence) -> None:
+        """Keep the migrants heard from other islands, the ``migrant_memory`` latest per source.
+        Each is checked first (``checked_tree``: a valid evolved tree in canonical form, within
+        the size limit; at most ``MAX_SOURCES`` source islands): a bad one is counted in
+        ``rejected`` and dropped, never fatal, and never reaches the population or a checkpoint."""
+        from btlang.evolution.transport import MAX_SOURCES, MigrantRejected, checked_tree
+
         for m in migrants:
             if m.source_island == self.index:
                 continue
-            self.heard.setdefault(int(m.source_island), deque(maxlen=self.config.migrant_memory)).append(m)
+            source = int(m.source_island)
+            try:
+                checked_tree(m, self.config.size_limit)
+                if source not in self.heard and len(self.heard) >= MAX_SOURCES:
+                    raise MigrantRejected("too many sources", f"more than {MAX_SOURCES} source islands")
+            except MigrantRejected as e:
+                self.rejected[e.reason] += 1
+                continue
+            self.heard.setdefault(source, deque(maxlen=self.config.migrant_memory)).append(m)
 
     # --- 3. migration ---------------------------------------------------------------------
     def migrate(self) -> list:
@@ -169,7 +185,7 @@ class Island:
         keep = self.population[: len(self.population) - len(chosen)]
         arrivals = []
         for m in chosen:
-            ind = self._new(parse(m.tree_text, "<migrant>"), (int(m.id),), "migrant")
+            ind = self._new(parse_tree_text(m.tree_text, "<migrant>"), (int(m.id),), "migrant")
             ind.n_evals, ind.mean, ind.var = int(m.n_evals), float(m.mean), float(m.var)
             arrivals.append(ind)
         self.population = ranked(keep + arrivals, self.config.rank, self.config.lcb_z)
@@ -180,7 +196,8 @@ class Island:
         unchanged = sum(1 for ind in self.population if ind.id in self._previous_ids)
         return GenerationReport(self.index, self.generation, list(self.population), self.evaluated_best,
                                 float(fresh.mean()) if fresh.size else 0.0,
-                                float(fresh.max()) if fresh.size else 0.0, list(migrants_in), unchanged)
+                                float(fresh.max()) if fresh.size else 0.0, list(migrants_in), unchanged,
+                                dict(sorted(self.rejected.items())))
 
     # --- 4. the next generation -----------------------------------------------------------
     def breed(self) -> None:
@@ -244,11 +261,12 @@ class Island:
             "population": [ind.to_json() for ind in self.population],
             "previous_ids": sorted(self._previous_ids),
             "heard": {str(s): [m.to_json() for m in q] for s, q in sorted(self.heard.items())},
+            "rejected": dict(sorted(self.rejected.items())),
         }
 
     @classmethod
     def from_state(cls, state: dict, config: EAConfig, operators: Operators | None = None) -> Island:
-        from btlang.evolution.transport import Migrant
+        from btlang.evolution.transport import Migrant, MigrantRejected
 
         island = cls(int(state["index"]), config, operators=operators, seed=int(state["seed"]))
         island.rng.bit_generator.state = state["rng"]
@@ -256,8 +274,13 @@ class Island:
         island.serial = int(state["serial"])
         island.population = [Individual.from_json(d) for d in state["population"]]
         island._previous_ids = {int(i) for i in state["previous_ids"]}
-        for source, items in state["heard"].items():
-            q: deque = deque(maxlen=config.migrant_memory)
-            q.extend(Migrant.from_json(x) for x in items)
-            island.heard[int(source)] = q
+        island.rejected.update({str(k): int(v) for k, v in state.get("rejected", {}).items()})
+        heard: list[Migrant] = []  # checked again, as on arrival: a checkpoint is a file
+        for items in state["heard"].values():
+            for x in items:
+                try:
+                    heard.append(Migrant.from_json(x))
+                except MigrantRejected as e:
+                    island.rejected[e.reason] += 1
+        island.hear(heard)
         return island

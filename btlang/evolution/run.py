@@ -58,6 +58,7 @@ class GenerationSummary:
     segments: list[Segment] = field(default_factory=list)
     eval_seconds: float = 0.0  # wall time of the evaluations (and migration) alone
     remote_in: int = 0  # migrants heard from other processes' islands this generation
+    rejected: int = 0  # migrant messages refused so far (network and islands), never fatal
 
     @property
     def ea_fitness(self) -> float:
@@ -204,8 +205,9 @@ class Evolution:
             isl.hear(tr.receive())
             reports.append(isl.report(isl.migrate()))
         wall = time.perf_counter() - start
+        network = self.network_rejected()
         for rep in reports:
-            self._record(rep, wall, len(trees) / wall if wall > 0 else 0.0)
+            self._record(rep, wall, len(trees) / wall if wall > 0 else 0.0, network)
         for isl in self.islands:
             isl.breed()
         self.generation += 1
@@ -219,18 +221,29 @@ class Evolution:
                 if self.store is not None:
                     self.store.record_segment(seg.segment, seg.t_start, seg.t_end, seg.f_real, seg.trees,
                                               seg.log_path)
+        rejected = sum(network.values()) + sum(sum(r.rejected.values()) for r in reports)
         summary = GenerationSummary(self.generation - 1, t_now, time.perf_counter() - start, len(trees),
                                     [r.mean_fitness for r in reports], [r.best.mean for r in reports],
-                                    segments, eval_seconds=wall, remote_in=remote_in)
+                                    segments, eval_seconds=wall, remote_in=remote_in,
+                                    rejected=rejected)
         self.history.append(summary)
         if self.out_dir is not None:
             self.checkpoint()
         return summary
 
-    def _record(self, rep: GenerationReport, wall: float, sims_per_s: float) -> None:
+    def network_rejected(self) -> dict[str, int]:
+        """Messages from the network refused before reaching any island, by reason (empty
+        without ``--bind``/``--peer``)."""
+        counts = getattr(self.bridge.transport, "rejected", {}) if self.bridge is not None else {}
+        return dict(sorted(counts.items()))
+
+    def _record(self, rep: GenerationReport, wall: float, sims_per_s: float,
+                network: dict[str, int] | None = None) -> None:
         if self.store is None:
             return
         stats = dict(rep.stats, best_fitness=rep.best.mean, wall_time=wall, sims_per_s=sims_per_s)
+        if network is not None and self.bridge is not None:
+            stats["network_rejected"] = network
         self.store.record_generation(rep.island, rep.generation, rep.population, rep.best.id,
                                      rep.migrants_in, stats)
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 import json
 import math
 import uuid
-from collections import deque
+from collections import Counter, deque
 from dataclasses import asdict, dataclass
 from typing import Any, Protocol
 
@@ -32,8 +32,60 @@ ZMQ_RECONNECT_IVL_MS = 100  # first retry after a peer vanishes
 ZMQ_RECONNECT_IVL_MAX_MS = 2000  # back-off ceiling for a peer that stays away
 
 
+# What a migrant message may hold (checked on arrival, before anything touches a population).
+MAX_MESSAGE_BYTES = 32 * 1024  # a 256-node tree prints in about 4 KB
+MAX_ISLAND = 10**6  # island numbers 0..MAX_ISLAND (ids are island * 10**9 + serial, within int64)
+MAX_ABS_FITNESS = 10.0  # |f_evo| stays below 3: f_raw about 1 at most, penalty 1, derating <= 1
+MAX_VARIANCE = 100.0
+MAX_EVALUATIONS = 10**9
+MAX_SOURCES = 1024  # distinct source islands an island keeps migrants from
+REJECT_REASONS = ("too large", "malformed", "out of range", "bad tree", "not canonical", "too many sources")
+
+
 class TransportError(BtlangError):
     """A bad address, a port in use, or a malformed migrant message."""
+
+
+class MigrantRejected(TransportError):
+    """A migrant message refused on arrival; ``reason`` is one of ``REJECT_REASONS`` (what
+    the progress line and the run store count)."""
+
+    def __init__(self, reason: str, message: str):
+        super().__init__(message)
+        self.reason = reason
+
+
+def _malformed(detail: str) -> MigrantRejected:
+    return MigrantRejected("malformed", f"malformed migrant message: {detail}")
+
+
+def _short(x: Any) -> str:
+    text = repr(x)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+def _integer(body: dict, name: str, lo: int, hi: int) -> int:
+    x = body[name]
+    if type(x) is not int:  # not bool, not 1.0
+        raise _malformed(f"{name} must be an integer, found {_short(x)}")
+    if not lo <= x <= hi:
+        raise MigrantRejected("out of range", f"malformed migrant message: {name} = {_short(x)} "
+                                              f"outside [{lo}, {hi}]")
+    return x
+
+
+def _real(body: dict, name: str, lo: float, hi: float) -> float:
+    x = body[name]
+    if type(x) not in (int, float):
+        raise _malformed(f"{name} must be a number, found {_short(x)}")
+    try:
+        value = float(x)
+    except OverflowError:
+        value = math.inf
+    if not (math.isfinite(value) and lo <= value <= hi):
+        raise MigrantRejected("out of range", f"malformed migrant message: {name} = {_short(x)} "
+                                              f"outside [{lo:g}, {hi:g}]")
+    return value
 
 
 @dataclass(frozen=True)
@@ -61,27 +113,34 @@ class Migrant:
 
     @classmethod
     def from_json(cls, text: str | bytes) -> Migrant:
+        """The migrant of one message, every field checked for type and range; anything else
+        is a ``MigrantRejected`` (its tree is checked on arrival at an island: ``checked_tree``)."""
+        if len(text) > MAX_MESSAGE_BYTES:
+            raise MigrantRejected("too large", f"malformed migrant message: {len(text)} bytes, "
+                                               f"at most {MAX_MESSAGE_BYTES}")
         try:
             body = json.loads(text)
-            if not isinstance(body, dict) or body.get("kind") != MESSAGE_KIND:
-                raise ValueError("not a btlang migrant")
-            if type(body.get("v")) is not int or body["v"] != MESSAGE_VERSION:  # true == 1 in Python
-                raise ValueError(f"message version {body.get('v')}, expected {MESSAGE_VERSION}")
-
-            def real(x: Any) -> float:
-                return math.nan if x is None else float(x)
-
+        except (ValueError, UnicodeDecodeError, RecursionError) as e:
+            raise _malformed(str(e).splitlines()[0] if str(e) else type(e).__name__) from None
+        if not isinstance(body, dict) or body.get("kind") != MESSAGE_KIND:
+            raise _malformed("not a btlang migrant")
+        if type(body.get("v")) is not int or body["v"] != MESSAGE_VERSION:  # true == 1 in Python
+            raise _malformed(f"message version {_short(body.get('v'))}, expected {MESSAGE_VERSION}")
+        try:
+            tree = body["tree_text"]
+            if type(tree) is not str:
+                raise _malformed(f"tree_text must be a string, found {_short(tree)}")
             return cls(
-                source_island=int(body["source_island"]),
-                id=int(body["id"]),
-                tree_text=str(body["tree_text"]),
-                n_evals=int(body["n_evals"]),
-                mean=real(body["mean"]),
-                var=real(body["var"]),
-                generation=int(body["generation"]),
+                source_island=_integer(body, "source_island", 0, MAX_ISLAND),
+                id=_integer(body, "id", 0, 2**63 - 1),
+                tree_text=tree,
+                n_evals=_integer(body, "n_evals", 1, MAX_EVALUATIONS),
+                mean=_real(body, "mean", -MAX_ABS_FITNESS, MAX_ABS_FITNESS),
+                var=_real(body, "var", 0.0, MAX_VARIANCE),
+                generation=_integer(body, "generation", 0, 2**31 - 1),
             )
-        except (ValueError, KeyError, TypeError, UnicodeDecodeError) as e:
-            raise TransportError(f"malformed migrant message: {e}") from None
+        except KeyError as e:
+            raise _malformed(f"no field {e}") from None
 
     @classmethod
     def of(cls, individual: Any, island: int, generation: int) -> Migrant:
@@ -98,6 +157,25 @@ class Migrant:
             var=float(individual.var),
             generation=int(generation),
         )
+
+
+def checked_tree(migrant: Migrant, size_limit: int):
+    """The evolved tree a migrant carries, or a ``MigrantRejected``: it must parse, be written
+    in the canonical one-line form that islands broadcast (so no defines, and the duplicate
+    check sees every tree once), and be a valid evolved tree within ``size_limit`` nodes."""
+    from btlang.evolution.individual import parse_tree_text, tree_text
+    from btlang.gp.validate import check_tree
+
+    try:
+        tree = parse_tree_text(migrant.tree_text, "<migrant>")
+    except BtlangError as e:
+        raise MigrantRejected("bad tree", f"rejected migrant tree: {str(e).splitlines()[0]}") from None
+    if tree_text(tree) != migrant.tree_text:
+        raise MigrantRejected("not canonical", "rejected migrant tree: not in the canonical one-line form")
+    problems = check_tree(tree, size_limit)
+    if problems:
+        raise MigrantRejected("bad tree", f"rejected migrant tree: {problems[0]}")
+    return tree
 
 
 class Transport(Protocol):
@@ -233,7 +311,7 @@ class ZmqTransport:
         self.island = int(island)
         self.sender = uuid.uuid4().hex  # tags this transport's messages (echo detection)
         self.context: zmq.Context = zmq.Context.instance()
-        self.bad_messages = 0
+        self.rejected: Counter[str] = Counter()  # messages refused, by MigrantRejected.reason
         self.pub = self.context.socket(zmq.PUB)
         self.sub = self.context.socket(zmq.SUB)
         for sock in (self.pub, self.sub):
@@ -252,6 +330,11 @@ class ZmqTransport:
         self.peers: list[str] = []
         for peer in peers:
             self.connect(peer)
+
+    @property
+    def bad_messages(self) -> int:
+        """Messages refused so far (``rejected`` says why)."""
+        return sum(self.rejected.values())
 
     def connect(self, peer: str) -> None:
         """Listen to one more peer (ZeroMQ keeps retrying until it is up)."""
@@ -278,8 +361,8 @@ class ZmqTransport:
             try:
                 migrant = Migrant.from_json(data)
                 echo = json.loads(data).get("sender") == self.sender
-            except TransportError:
-                self.bad_messages += 1
+            except MigrantRejected as e:
+                self.rejected[e.reason] += 1
                 continue
             if migrant.source_island != self.island and not echo:
                 out.append(migrant)

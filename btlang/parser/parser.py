@@ -16,7 +16,7 @@ from __future__ import annotations
 import difflib
 import math
 
-from btlang.ast import Node, Program
+from btlang.ast import Node, Program, node_count
 from btlang.errors import ParseError
 from btlang.nodes import (
     COMPONENT_KINDS,
@@ -43,6 +43,12 @@ _KIND_WORDS = {
 _NON_FINITE_WORDS = ("inf", "infinity", "nan")
 # Deeper nesting is refused with a message (the passes recurse, one Python frame per level).
 MAX_NESTING = 200
+# A tree may not grow beyond this many nodes once its defines are expanded: chained defines
+# can double a tree at every define (40 of them in about 1 KB of text), and every pass over
+# the expanded tree would take exponential time. Far above what any simulator holds.
+MAX_TREE_NODES = 100_000
+# Files are read up to this size, so that a device or a huge file fails with a message.
+MAX_SOURCE_BYTES = 8 * 1024 * 1024
 
 
 class _Parser:
@@ -241,6 +247,7 @@ class _Parser:
         raise self.error(f"unknown node or define '{name}'{hint}", t.pos)
 
     def node_body(self, head: Token) -> Node:
+        opened = self.open_parens[-1]
         kind = NODES[head.text]
         name = kind.name
         args: list = []
@@ -285,7 +292,14 @@ class _Parser:
                 t.pos,
             )
         self.expect_close(f"the arguments of '{name}'")
-        return Node(name, tuple(args), key)
+        node = Node(name, tuple(args), key)
+        if node_count(node) > MAX_TREE_NODES:
+            raise self.error(
+                f"this '{name}' has {node_count(node)} nodes with its defines expanded; "
+                f"at most {MAX_TREE_NODES} are supported",
+                opened,
+            )
+        return node
 
     def parse_keywords(self, kind) -> int | None:
         key = None
@@ -460,7 +474,16 @@ def decode(data: bytes, filename: str = "<input>") -> str:
     return text
 
 
+def read_bounded(f, filename: str) -> bytes:
+    """At most ``MAX_SOURCE_BYTES`` of a binary stream, or a ParseError if there is more."""
+    data = f.read(MAX_SOURCE_BYTES + 1)
+    if len(data) > MAX_SOURCE_BYTES:
+        raise ParseError(f"file is larger than {MAX_SOURCE_BYTES // (1024 * 1024)} MiB, the most "
+                         "a btlang file may hold", "", 0, filename)
+    return data
+
+
 def parse_file(path: str) -> Program:
     with open(path, "rb") as f:
-        data = f.read()
+        data = read_bounded(f, path)
     return parse_program(data, path)

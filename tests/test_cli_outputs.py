@@ -1,0 +1,101 @@
+"""No command writes over its own input or a run's history (the hardening issue's data-loss
+attacks); what is refused is bad usage (exit 2), and the files are left exactly as they were."""
+
+from __future__ import annotations
+
+import sqlite3
+from pathlib import Path
+
+import pytest
+
+from btlang.cli.main import main
+from btlang.cli.outputs import guard_output, write_text_atomic
+from btlang.errors import BtlangError, UsageError
+
+TREE = "(seq bfront (invert failure))\n"
+
+
+def run(capsys, *argv: str) -> tuple[int, str, str]:
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def run_folder(tmp_path: Path) -> Path:
+    folder = tmp_path / "run"
+    folder.mkdir()
+    with sqlite3.connect(folder / "run.sqlite") as db:
+        db.execute("create table t (x)")
+    (folder / "checkpoint.json").write_text("{}")
+    return folder
+
+
+def test_reduce_refuses_to_write_over_its_input(tmp_path, capsys):
+    src = tmp_path / "tree.bt"
+    src.write_text(TREE)
+    code, out, err = run(capsys, "reduce", str(src), "-o", str(src))
+    assert (code, out) == (2, "")
+    assert err == f"btc reduce: error: {src}: is an input of this command; refusing to write over it\n"
+    assert src.read_text() == TREE
+    link = tmp_path / "link.bt"  # the same file under another name
+    link.symlink_to(src)
+    assert run(capsys, "reduce", str(src), "-o", str(link))[0] == 2
+    assert src.read_text() == TREE
+    assert run(capsys, "reduce", str(src), "-o", str(tmp_path / "out.bt"))[0] == 0
+    assert (tmp_path / "out.bt").read_text() == "bfront\n"
+
+
+def test_export_refuses_a_run_store_and_a_run_folders_files(tmp_path, capsys):
+    folder = run_folder(tmp_path)
+    store = (folder / "run.sqlite").read_bytes()
+    for target in ("run.sqlite", "checkpoint.json", "run.sqlite-wal"):
+        code, out, err = run(capsys, "runs", "export", str(folder), "--csv", "-o", str(folder / target))
+        assert (code, out) == (2, "")
+        assert "is part of a run folder; refusing to write over it" in err
+    assert (folder / "run.sqlite").read_bytes() == store
+    assert (folder / "checkpoint.json").read_text() == "{}"
+
+
+def test_render_refuses_to_write_over_its_log(tmp_path, capsys):
+    log = tmp_path / "segment.npz"
+    log.write_bytes(b"not really a log")
+    code, _, err = run(capsys, "render", str(log), "-o", str(log))
+    assert code == 2 and "is an input of this command" in err
+    assert log.read_bytes() == b"not really a log"
+
+
+def test_compile_refuses_to_write_over_the_tree_or_the_model(tmp_path, capsys):
+    src = tmp_path / "tree.bt"
+    src.write_text(TREE)
+    model = tmp_path / "model.json"
+    model.write_text("{}")
+    assert run(capsys, "compile", str(src), "-o", str(src))[0] == 2
+    assert run(capsys, "compile", str(src), "--model", str(model), "-o", str(model))[0] == 2
+    assert src.read_text() == TREE and model.read_text() == "{}"
+
+
+def test_any_sqlite_database_is_refused_and_a_fresh_path_is_fine(tmp_path):
+    db = tmp_path / "elsewhere.db"
+    with sqlite3.connect(db) as conn:
+        conn.execute("create table t (x)")
+    with pytest.raises(UsageError, match="is an SQLite database"):
+        guard_output(str(db))
+    guard_output(str(tmp_path / "new.csv"), [str(db)])
+    guard_output(str(tmp_path / "checkpoint.json"))  # no run.sqlite beside it: an ordinary name
+
+
+def test_reduce_step_limit_must_not_be_negative(tmp_path, capsys):
+    src = tmp_path / "tree.bt"
+    src.write_text(TREE)
+    assert run(capsys, "reduce", str(src), "--step-limit", "-1") == (
+        2, "", "btc reduce: error: --step-limit must be 0 or more, found -1\n")
+
+
+def test_an_atomic_write_leaves_no_temporary_and_a_failed_one_says_why(tmp_path):
+    target = tmp_path / "out.bt"
+    target.write_text("old\n")
+    with pytest.raises(BtlangError, match="cannot write"):
+        write_text_atomic(str(tmp_path / "missing" / "out.bt"), "new\n")
+    write_text_atomic(str(target), "new\n")
+    assert target.read_text() == "new\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.bt"]  # no temporary left behind
