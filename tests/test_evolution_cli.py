@@ -79,7 +79,7 @@ def test_bad_settings_are_clear_errors(tmp_path, capsys):
     assert evolve("--resume", str(tmp_path / "missing")) == 1
     assert "no run store" in capsys.readouterr().err
     assert evolve("--resume", str(tmp_path), "--pop", "8") == 2
-    for flag, value, words in (("--minutes", "inf", "minutes must be a positive, finite number"),
+    for flag, value, words in (("--minutes", "inf", "minutes must be a finite number"),
                                ("--seconds", "inf", "seconds must be a finite number"),
                                ("--seconds", "nan", "seconds must be a finite number"),
                                ("--seconds", "0.01", "at least one control step (0.1 s)")):
@@ -133,8 +133,9 @@ def test_sigterm_stops_btc_evolve_after_the_generation_and_resume_finishes(tmp_p
 
     out = tmp_path / "run"
     total = 40  # 8 s at the pace: far more than the signal needs to arrive after generation 3
-    cmd = [sys.executable, "-m", "btlang.cli.main", "evolve", "--islands", "1", "--pop", "6", "--seconds", "1",
-           "--robots", "2", "--generations", str(total), "--no-real-swarm", "--fresh", "0", "--quiet",
+    cmd = [sys.executable, "-m", "btlang.cli.main", "evolve", "--islands", "1", "--pop", "6",
+           "--seconds", "1", "--robots", "2", "--generations", str(total), "--no-real-swarm", "--fresh", "0",
+           "--quiet",
            "--bind", "tcp://127.0.0.1:0", "--pace", "0.2", "--out", str(out)]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     deadline = time.monotonic() + 120
@@ -164,3 +165,24 @@ def test_sigterm_stops_btc_evolve_after_the_generation_and_resume_finishes(tmp_p
     assert [g["generation"] for g in store.generations()] == list(range(total))
     assert store.info()["status"] == "finished"
     store.close(status=None)
+
+
+def test_a_run_whose_start_failed_starts_again_in_place(tmp_path, capsys):
+    """The store is created before the simulator compiles; a start that fails there (or is
+    killed) leaves a store without a checkpoint, which a retry reuses instead of refusing."""
+    from btlang.evolution.config import EAConfig
+
+    out = tmp_path / "run"
+    RunStore.create(out, EAConfig().to_dict()).close("failed")
+    assert evolve("--resume", str(out)) == 1
+    assert "starts it again in place" in capsys.readouterr().err
+    small = ["--islands", "1", "--pop", "6", "--seconds", "1", "--robots", "2", "--generations", "1",
+             "--no-real-swarm", "--fresh", "0"]
+    assert evolve(*small, "--out", str(out)) == 0
+    assert "a run that never began" in capsys.readouterr().out
+    store = RunStore.open(out)
+    assert len(store.generations()) == 1 and store.info()["status"] == "finished"
+    store.close(status=None)
+    (out / "checkpoint.json").unlink()  # a run that did begin is never started over
+    assert evolve(*small, "--out", str(out)) == 1
+    assert "already holds a run" in capsys.readouterr().err

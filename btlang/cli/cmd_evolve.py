@@ -123,6 +123,30 @@ def _open_link(network: dict | None):
     return ZmqTransport(network["bind"], network["peers"], -1)
 
 
+def _never_began(out: Path) -> bool:
+    """True for a run folder whose start failed or was killed before the run's first checkpoint
+    (the store is created before the simulator compiles): a store of this schema without a
+    checkpoint and without a single recorded generation, so nothing of value would be lost."""
+    from btlang.evolution.run import CHECKPOINT
+    from btlang.evolution.store import RunStore
+
+    if (out / CHECKPOINT).exists():
+        return False
+    try:
+        store = RunStore.open(out)
+    except BtlangError:
+        return False  # not a run store of ours: never touched
+    try:
+        return not store.generations()
+    finally:
+        store.close(None)
+
+
+def _clear_unbegun(out: Path) -> None:
+    for name in ("run.sqlite", "run.sqlite-wal", "run.sqlite-shm"):
+        (out / name).unlink(missing_ok=True)
+
+
 def _hostname() -> str:
     import socket
 
@@ -290,8 +314,13 @@ def run(args: argparse.Namespace) -> int:
         network = _network(args, None)
         _check_simulation(config)
         out = Path(args.out) if args.out else Path("runs") / datetime.now().strftime("evolve-%Y%m%d-%H%M%S")
-        if (out / CHECKPOINT).exists() or (out / "run.sqlite").exists():
+        if (out / CHECKPOINT).exists() or ((out / "run.sqlite").exists() and not _never_began(out)):
             raise BtlangError(f"{out}: already holds a run (use --resume {out}, or another --out)")
+        if (out / "run.sqlite").exists():
+            _clear_unbegun(out)
+            if not args.quiet:
+                print(f"btc evolve: {out} holds a run that never began (its start failed or was killed "
+                      "before the first checkpoint); starting it again in place")
         link = _open_link(network)  # before the simulator compiles: broadcasts queue meanwhile
         try:
             extra = {} if network is None else {"network": network}

@@ -33,6 +33,7 @@ from btlang.cli.evolution_options import (
 from btlang.errors import BtlangError, UsageError
 from btlang.evolution.config import EAConfig
 from btlang.evolution.individual import Individual
+from btlang.evolution.run import damaged_checkpoint
 
 CHECKPOINT = "checkpoint.json"
 CHECKPOINT_FORMAT = 1
@@ -130,7 +131,8 @@ def load_checkpoint(directory: Path) -> dict:
         raise BtlangError(f"{directory}: no island checkpoint here (expected {path})") from None
     except (OSError, ValueError) as e:
         raise BtlangError(f"{path}: unreadable checkpoint: {e}") from None
-    if state.get("format") != CHECKPOINT_FORMAT or state.get("kind") != CHECKPOINT_KIND:
+    if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT \
+            or state.get("kind") != CHECKPOINT_KIND:
         raise BtlangError(f"{path}: not an island checkpoint of format {CHECKPOINT_FORMAT}")
     return state
 
@@ -160,12 +162,15 @@ def _open(args: argparse.Namespace):
         index = 0 if args.island is None else args.island
         directory = island_dir(Path(args.resume), index)
         state = load_checkpoint(directory)
-        config = EAConfig.from_dict(state["config"]).with_overrides(generations=args.generations,
-                                                                     minutes=args.minutes)
-        saved = state["network"]
-        network = {"bind": args.bind or saved["bind"], "peers": args.peers or list(saved["peers"]),
-                   "pace": saved.get("pace", DEFAULT_PACE_S) if args.pace is None else args.pace}
-        island = Island.from_state(state["island"], config)
+        with damaged_checkpoint(directory / CHECKPOINT):
+            config = EAConfig.from_dict(state["config"])
+        config = config.with_overrides(generations=args.generations, minutes=args.minutes)
+        with damaged_checkpoint(directory / CHECKPOINT):
+            saved = state["network"]
+            network = {"bind": args.bind or str(saved["bind"]),
+                       "peers": args.peers or [str(p) for p in saved["peers"]],
+                       "pace": float(saved.get("pace", DEFAULT_PACE_S)) if args.pace is None else args.pace}
+            island = Island.from_state(state["island"], config)
         if island.index != index:
             raise BtlangError(f"{directory}: checkpoint of island {island.index}, not {index}")
 

@@ -101,6 +101,7 @@ class EAConfig:
     model: dict = field(default_factory=dict, hash=False)
 
     def __post_init__(self) -> None:
+        self._check_types()
         checks = [
             (self.islands >= 1, "islands must be at least 1"),
             (self.island_offset >= 0, "island_offset must be 0 or more"),
@@ -154,6 +155,26 @@ class EAConfig:
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+    def _check_types(self) -> None:
+        """Every field of its declared type (a config may come from a checkpoint, a file):
+        integers are ints (not bools, not 1e6), numbers finite ints or floats, and so on."""
+        for f in fields(self):
+            value, want = getattr(self, f.name), str(f.type)
+            if want == "int | None" and value is None:
+                continue
+            if want.startswith("int"):
+                ok = type(value) is int
+            elif want == "float":
+                ok = type(value) in (int, float) and math.isfinite(value)
+            elif want in ("bool", "str", "dict"):
+                ok = type(value).__name__ == want
+            else:
+                continue
+            if not ok:
+                kind = {"float": "a finite number", "int": "an integer",
+                        "int | None": "an integer"}.get(want, want)
+                raise BtlangError(f"bad evolution setting: {f.name} must be {kind}, found {value!r:.40}")
 
     @classmethod
     def from_dict(cls, data: dict) -> EAConfig:

@@ -98,6 +98,13 @@ class Individual:
 
     @classmethod
     def from_json(cls, data: dict) -> Individual:
-        return cls(int(data["id"]), tuple(int(p) for p in data["parents"]), str(data["operator"]),
-                   parse(data["tree"], "<checkpoint>"), int(data["n_evals"]), float(data["mean"]),
-                   float(data["var"]), data.get("born"))
+        """The individual of a checkpoint entry, its statistics checked (a ValueError says what
+        is wrong: counts are non-negative integers, mean and variance finite, variance >= 0)."""
+        ind = cls(int(data["id"]), tuple(int(p) for p in data["parents"]), str(data["operator"]),
+                  parse(data["tree"], "<checkpoint>"), data["n_evals"], float(data["mean"]),
+                  float(data["var"]), data.get("born"))
+        if type(ind.n_evals) is not int or ind.n_evals < 0:
+            raise ValueError(f"individual {ind.id}: n_evals {ind.n_evals!r:.20}")
+        if not (math.isfinite(ind.mean) and math.isfinite(ind.var) and ind.var >= 0):
+            raise ValueError(f"individual {ind.id}: mean {ind.mean!r}, var {ind.var!r}")
+        return ind

@@ -37,6 +37,7 @@ from btlang.evolution.individual import Individual, lower_confidence, make_id, p
 from btlang.evolution.operators import Operators, gp_operators
 from btlang.evolution.scenarios import scenario_ids
 from btlang.evolution.selection import fittest, ranked, tournament
+from btlang.gp.validate import check_tree
 
 Evaluate = Callable[[list[Node], np.ndarray], np.ndarray]
 
@@ -273,6 +274,13 @@ class Island:
         island.generation = int(state["generation"])
         island.serial = int(state["serial"])
         island.population = [Individual.from_json(d) for d in state["population"]]
+        for ind in island.population:  # a checkpoint is a file: its trees are checked as migrants are
+            problems = check_tree(ind.tree, config.size_limit)
+            if problems:
+                raise ValueError(f"individual {ind.id}: {problems[0]}")
+        if island.population and len(island.population) != config.pop:
+            raise ValueError(f"island {island.index}: {len(island.population)} individuals, "
+                             f"for pop {config.pop}")
         island._previous_ids = {int(i) for i in state["previous_ids"]}
         island.rejected.update({str(k): int(v) for k, v in state.get("rejected", {}).items()})
         heard: list[Migrant] = []  # checked again, as on arrival: a checkpoint is a file

@@ -27,7 +27,8 @@ from __future__ import annotations
 import json
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -45,6 +46,21 @@ from btlang.evolution.transport import Transport
 CHECKPOINT = "checkpoint.json"
 CHECKPOINT_FORMAT = 1
 PACE_POLL_S = 0.05  # while pacing, how often a stop request is noticed
+
+
+@contextmanager
+def damaged_checkpoint(path: Path) -> Iterator[None]:
+    """Turn what a damaged checkpoint makes the loading code raise (a missing key, a value of
+    the wrong type, a bad generator state, an unparsable tree) into one clear error naming
+    the file. A checkpoint is a file: it is read as input, never trusted."""
+    try:
+        yield
+    except BtlangError as e:
+        raise BtlangError(f"{path}: damaged checkpoint: {str(e).splitlines()[0]}") from None
+    except KeyError as e:
+        raise BtlangError(f"{path}: damaged checkpoint: no {e} entry") from None
+    except (TypeError, ValueError, AttributeError, IndexError, OverflowError, RecursionError) as e:
+        raise BtlangError(f"{path}: damaged checkpoint: {type(e).__name__}: {str(e)[:120]}") from None
 
 
 @dataclass
@@ -157,29 +173,39 @@ class Evolution:
         try:
             state = json.loads(path.read_text(encoding="utf-8"))
         except FileNotFoundError:
-            raise BtlangError(f"{out_dir}: no checkpoint here (expected {path})") from None
+            hint = ""
+            if (Path(out_dir) / "run.sqlite").exists():
+                hint = (f"; if its start failed before the first checkpoint, `btc evolve --out {out_dir}` "
+                        "starts it again in place")
+            raise BtlangError(f"{out_dir}: no checkpoint here (expected {path}){hint}") from None
         except (OSError, ValueError) as e:
             raise BtlangError(f"{path}: unreadable checkpoint: {e}") from None
-        if state.get("format") != CHECKPOINT_FORMAT:
-            found = state.get("format")
+        if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
+            found = state.get("format") if isinstance(state, dict) else type(state).__name__
             raise BtlangError(f"{path}: checkpoint format {found}, expected {CHECKPOINT_FORMAT}")
-        config = EAConfig.from_dict(state["config"])
         allowed = {"generations", "minutes"}
         bad = sorted(k for k, v in overrides.items() if v is not None and k not in allowed)
         if bad:
             raise BtlangError(f"a resumed run keeps its own settings; cannot change {', '.join(bad)}")
+        with damaged_checkpoint(path):
+            config = EAConfig.from_dict(state["config"])
         if overrides.get("minutes") is not None and overrides.get("generations") is None:
             overrides["generations"] = None
             config = replace(config, generations=None)
-        config = config.with_overrides(**overrides)
-        islands = [Island.from_state(s, config, operators) for s in state["islands"]]
+        config = config.with_overrides(**overrides)  # a bad new length is the caller's error
+        with damaged_checkpoint(path):
+            islands = [Island.from_state(s, config, operators) for s in state["islands"]]
+            segments = [Segment.from_json(s) for s in state["segments"]]
+            history = [GenerationSummary.from_json(h) for h in state["history"]]
+            generation = state["generation"]
+            if type(generation) is not int or generation < 0 or len(islands) != config.islands:
+                raise ValueError(f"generation {generation}, {len(islands)} islands for {config.islands}")
         evaluate = evaluate or _default_evaluator(config)
         real = _real_swarm(config, store)
         if real is not None:
-            real.replay([Segment.from_json(s) for s in state["segments"]])
-        history = [GenerationSummary.from_json(h) for h in state["history"]]
+            real.replay(segments)
         return cls(config, evaluate, islands, out_dir=out_dir, store=store, real_swarm=real,
-                   generation=int(state["generation"]), history=history, link=link, network=network)
+                   generation=generation, history=history, link=link, network=network)
 
     # --- one generation -------------------------------------------------------------------
     @property

@@ -1,0 +1,72 @@
+"""A damaged checkpoint is a clear error naming the file, never an internal error and never
+a run that goes on with poisoned statistics (the hardening issue's resume attacks)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from btlang.errors import BtlangError
+from btlang.evolution.config import EAConfig
+from btlang.evolution.run import CHECKPOINT, Evolution
+
+
+def toy_fitness(trees, scenarios):
+    return np.array([0.001 * (int(s) % 97) for s in scenarios])
+
+
+def checkpointed(tmp_path):
+    cfg = EAConfig(islands=2, pop=8, elite=2, migrants=1, generations=3, real_swarm=False, seed=4)
+    evo = Evolution.new(cfg, toy_fitness, out_dir=tmp_path)
+    evo.run(should_stop=lambda: evo.generation >= 2)
+    return json.loads((tmp_path / CHECKPOINT).read_text())
+
+
+def big_tree() -> str:
+    return "(seq " + " ".join(["bfront"] * 300) + ")"
+
+
+DAMAGE = {
+    "a list": (None, "checkpoint format list, expected 1"),
+    "no islands": (lambda s: s.pop("islands"), "damaged checkpoint: no 'islands' entry"),
+    "bad generator state": (lambda s: s["islands"][0].update(rng={"bit_generator": "PCG64", "state": "x"}),
+                            "damaged checkpoint: TypeError"),
+    "generation as text": (lambda s: s.update(generation="two"), "damaged checkpoint: ValueError"),
+    "generation as a float": (lambda s: s.update(generation=2.0), "damaged checkpoint: ValueError"),
+    "pop 1e6": (lambda s: s["config"].update(pop=1e6), "pop must be an integer, found 1000000.0"),
+    "seconds as text": (lambda s: s["config"].update(seconds="60"), "seconds must be a finite number"),
+    "an unparsable tree": (lambda s: s["islands"][0]["population"][0].update(tree="((("),
+                           "expected a node name after '('"),
+    "a tree over the size limit": (lambda s: s["islands"][0]["population"][0].update(tree=big_tree()),
+                                   "301 nodes, above the limit of 256"),
+    "negative evaluations": (lambda s: s["islands"][0]["population"][0].update(n_evals=-2), "n_evals -2"),
+    "an infinite mean": (lambda s: s["islands"][1]["population"][3].update(mean=float("inf")), "mean inf"),
+    "a negative variance": (lambda s: s["islands"][1]["population"][3].update(var=-1.0), "var -1.0"),
+    "a population too small": (lambda s: s["islands"][1]["population"].pop(), "7 individuals, for pop 8"),
+    "an island missing": (lambda s: s["islands"].pop(), "1 islands for 2"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(DAMAGE))
+def test_a_damaged_checkpoint_is_a_clear_error(tmp_path, name):
+    damage, words = DAMAGE[name]
+    state = checkpointed(tmp_path)
+    if name == "a list":
+        state = []
+    else:
+        damage(state)  # in place
+    (tmp_path / CHECKPOINT).write_text(json.dumps(state))
+    with pytest.raises(BtlangError) as err:
+        Evolution.resume(tmp_path, toy_fitness)
+    message = str(err.value)
+    assert str(tmp_path / CHECKPOINT) in message and words in message
+    assert "\n" not in message
+
+
+def test_an_undamaged_checkpoint_resumes_and_finishes(tmp_path):
+    checkpointed(tmp_path)
+    evo = Evolution.resume(tmp_path, toy_fitness)
+    evo.run()
+    assert evo.done and evo.generation == 3
