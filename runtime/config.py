@@ -177,6 +177,26 @@ class SimConfig:
         if self.start not in STARTS:
             raise BtlangError(f"start must be one of {', '.join(STARTS)}, got {self.start!r}")
         profile(self.profile)
+        self._check_model_together()
+
+    def _check_model_together(self) -> None:
+        """The relations between model numbers that no single range can say."""
+        r, a = self.robot, self.arena
+        checks = [
+            (r.wheelbase <= r.diameter, f"robot.wheelbase ({r.wheelbase:g}) must not exceed robot.diameter "
+                                        f"({r.diameter:g}): the wheels sit inside the body"),
+            (r.rab_min < r.rab_max,
+             f"robot.rab_min ({r.rab_min:g}) must be below robot.rab_max ({r.rab_max:g})"),
+            (abs(a.start_left_x) < a.half_x, f"arena.start_left_x ({a.start_left_x:g}) must lie inside the "
+                                             f"arena (|x| < half_x = {a.half_x:g})"),
+            (a.frisbee_diameter < 2 * min(a.half_x, a.half_y),
+             f"arena.frisbee_diameter ({a.frisbee_diameter:g}) must fit inside the arena"),
+            (r.diameter < 2 * min(a.half_x, a.half_y),
+             f"robot.diameter ({r.diameter:g}) must fit inside the arena"),
+        ]
+        for ok, message in checks:
+            if not ok:
+                raise BtlangError(f"model: {message}")
 
     @property
     def ticks(self) -> int:
@@ -219,8 +239,32 @@ MODEL_SECTIONS: dict[str, type] = {
 _NOT_OVERRIDABLE = {"physics": {"name"}}  # the profile's name comes from --profile
 _TUPLE_LENGTHS = {"ir_angles": len(RobotModel().ir_angles), "camera_third_centres": 3}  # fixed by the sensors
 _AT_LEAST_ONE = {"substeps", "contact_iterations", "memory_budget_nodes"}
-# physical ranges of float fields: name -> (low, high, low included); outside them the physics breaks
+# Upper bounds of the integer fields (more sub-steps or passes than this is a hang, not a model).
+_INT_MAX = {"substeps": 64, "contact_iterations": 256, "memory_budget_nodes": 4096}
+# Physical ranges of every number of a model (a test holds each float field to having one):
+# name -> (low, high, low included); outside them the physics breaks or means nothing.
 _FLOAT_RANGES: dict[str, tuple[float, float, bool]] = {
+    # robot (metres, degrees)
+    "diameter": (0.0, 1.0, False),
+    "wheelbase": (0.0, 1.0, False),
+    "ir_range": (0.0, 1.0, False),
+    "camera_fov": (0.0, 360.0, False),
+    "rab_min": (0.0, 100.0, True),
+    "rab_max": (0.0, 100.0, False),
+    # arena (metres)
+    "half_x": (0.0, 100.0, False),
+    "half_y": (0.0, 100.0, False),
+    "frisbee_diameter": (0.0, 10.0, False),
+    "start_left_x": (-100.0, 100.0, True),
+    "start_margin": (0.0, 1.0, True),
+    # controller (m/s; the IR reading is in [0, 1])
+    "v_max": (0.0, 10.0, False),
+    "goal_eps": (0.0, 1.0, False),
+    "avoid_threshold": (0.0, 1.0, True),
+    # lists: every element
+    "ir_angles": (-180.0, 180.0, True),
+    "camera_third_centres": (-180.0, 180.0, True),
+    # physics
     "frisbee_friction": (0.0, 5.0, False),
     "frisbee_inertia": (0.0, 1.0, False),
     "contact_friction": (0.0, 5.0, True),
@@ -258,6 +302,8 @@ def _check_value(where: str, name: str, kind: str, value: object) -> object:
             raise BtlangError(f"{where}.{name}: must be at least 1, got {value}")
         if name in ("latency", "camera_latency") and not 0 <= value <= 3:
             raise BtlangError(f"{where}.{name}: must be 0..3 control steps, got {value}")
+        if name in _INT_MAX and value > _INT_MAX[name]:
+            raise BtlangError(f"{where}.{name}: must be at most {_INT_MAX[name]}, got {value}")
         return value
     if kind == "float":
         if not _number(value):
@@ -276,6 +322,12 @@ def _check_value(where: str, name: str, kind: str, value: object) -> object:
         want = _TUPLE_LENGTHS.get(name)
         if want is not None and len(value) != want:
             raise BtlangError(f"{where}.{name}: expected {want} numbers, got {len(value)}")
+        if name in _FLOAT_RANGES:
+            lo, hi, _ = _FLOAT_RANGES[name]
+            outside = [v for v in value if not lo <= v <= hi]
+            if outside:
+                raise BtlangError(f"{where}.{name}: every number must be in [{lo:g}, {hi:g}], "
+                                  f"got {outside[0]:g}")
         return [float(v) for v in value]
     raise BtlangError(f"{where}.{name}: a {kind} field cannot be set from a model file")
 
@@ -323,8 +375,8 @@ def load_model(path: str | Path) -> dict:
         raise BtlangError(f"{path}: model file is not UTF-8 text") from None
     try:
         data = json.loads(text)
-    except ValueError as e:
-        raise BtlangError(f"{path}: model file is not valid JSON: {e}") from None
+    except (ValueError, RecursionError) as e:
+        raise BtlangError(f"{path}: model file is not valid JSON: {str(e) or 'nested too deeply'}") from None
     return validate_model(data, origin=str(path))
 
 

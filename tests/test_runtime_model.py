@@ -2,6 +2,7 @@
 their effect on a simulation, and how evolution keeps them (runtime.config, spec section 3)."""
 
 import json
+import re
 import subprocess
 import sys
 from dataclasses import replace
@@ -61,6 +62,16 @@ def test_example_model_loads_and_comments_are_ignored():
     ('{"robot": 0.1}', "section 'robot' must be a JSON object"),
     ('[1, 2]', "a model must be a JSON object of sections, got list"),
     ('{"robot": {"ir_range": 0.1,}}', "model file is not valid JSON"),
+    ('{"robot": {"diameter": -0.1}}', "robot.diameter: must be in (0, 1], got -0.1"),
+    ('{"robot": {"diameter": 1e308}}', "robot.diameter: must be in (0, 1], got 1e+308"),
+    ('{"arena": {"half_x": -1}}', "arena.half_x: must be in (0, 100], got -1"),
+    ('{"controller": {"v_max": 0}}', "controller.v_max: must be in (0, 10], got 0"),
+    ('{"controller": {"v_max": -0.13}}', "controller.v_max: must be in (0, 10], got -0.13"),
+    ('{"controller": {"avoid_threshold": 2}}', "controller.avoid_threshold: must be in [0, 1], got 2"),
+    ('{"robot": {"ir_angles": [0, 0, 0, 0, 0, 0, 0, 400]}}', "robot.ir_angles: every number must be in "
+                                                              "[-180, 180], got 400"),
+    ('{"physics": {"substeps": 100000}}', "physics.substeps: must be at most 64, got 100000"),
+    ("[" * 100_000 + "]" * 100_000, "model file is not valid JSON"),
 ])
 def test_bad_models_are_clear_errors(tmp_path, text, expected):
     path = _write(tmp_path, text)
@@ -203,3 +214,25 @@ def test_evaluator_and_real_swarm_simulate_the_model(monkeypatch):
     assert built == [SimConfig(robots=2, seconds=3, profile="fast")]
     budget = EAConfig(model={"controller": {"memory_budget_nodes": 100}})
     assert SimulatorEvaluator(budget, max_sims=4).budget == 100  # the model's memory budget derates
+
+
+def test_every_number_of_a_model_has_a_range():
+    from runtime.config import _FLOAT_RANGES, MODEL_SECTIONS, model_fields
+
+    numbers = {name for section in MODEL_SECTIONS for name, kind in model_fields(section).items()
+               if kind == "float" or kind.startswith("tuple")}
+    assert numbers - set(_FLOAT_RANGES) == set()
+    # the built-in model and every profile lie inside the ranges (they are what the ranges guard)
+    for name in PROFILES:
+        SimConfig(profile=name)
+
+
+@pytest.mark.parametrize("model, expected", [
+    ({"robot": {"rab_min": 0.6, "rab_max": 0.5}}, "robot.rab_min (0.6) must be below robot.rab_max (0.5)"),
+    ({"robot": {"wheelbase": 0.1}}, "robot.wheelbase (0.1) must not exceed robot.diameter (0.075)"),
+    ({"arena": {"half_x": 0.5, "start_left_x": -0.6}}, "arena.start_left_x (-0.6) must lie inside the arena"),
+    ({"arena": {"half_y": 0.1, "frisbee_diameter": 0.3}}, "arena.frisbee_diameter (0.3) must fit inside"),
+])
+def test_model_numbers_that_contradict_each_other_are_refused(model, expected):
+    with pytest.raises(BtlangError, match=re.escape(expected)):
+        SimConfig().with_model(model)

@@ -61,6 +61,9 @@ def test_list_and_show(tmp_path, capsys):
     assert rows[0][1] == "-0.0550" and rows[1][1] == "0.0450"
     rc, out, _ = btc(capsys, "show", str(tmp_path / "runs" / "r1"), "--island", "0", "--last", "1")
     assert "island 1" not in out and out.count("\n    2 ") == 1
+    run = tmp_path / "runs" / "r1"
+    assert btc(capsys, "show", str(run), "--island", "99") == (
+        1, "", f"btc runs: error: {run}: no island 99 in this run (islands: 0, 1)\n")
 
 
 def test_best_prints_a_parseable_tree(tmp_path, capsys):

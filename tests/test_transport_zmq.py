@@ -171,7 +171,8 @@ def test_endpoint(text, expected):
     assert endpoint(text) == expected
 
 
-@pytest.mark.parametrize("bad", ["5701", "host:", ":5701", "host:port"])
+@pytest.mark.parametrize("bad", ["5701", "host:", ":5701", "host:port", "127.0.0.1:99999", "tcp://127.0.0.1:99999",
+                                 "tcp://host", "tcp://:5701"])
 def test_bad_endpoint(bad):
     with pytest.raises(TransportError, match="bad address"):
         endpoint(bad)

@@ -126,6 +126,10 @@ def cmd_list(args: argparse.Namespace) -> int:
 def cmd_show(args: argparse.Namespace) -> int:
     stores = open_stores(args.run)
     try:
+        if args.island is not None and not any(args.island in s.island_ids() for s in stores):
+            known = sorted({i for s in stores for i in s.island_ids()})
+            raise BtlangError(f"{args.run}: no island {args.island} in this run "
+                              f"(islands: {', '.join(map(str, known)) or 'none'})")
         for store in stores:
             info = store.info()
             print(f"run {info['directory']}: {info['status']}, started {info['started']}, "

@@ -121,6 +121,9 @@ def read_sensors(text: str) -> list[Sensors]:
         value = json.loads(stripped)
     except json.JSONDecodeError as e:
         raise BtlangError(f"--sensors: invalid JSON at line {e.lineno} column {e.colno}: {e.msg}") from None
+    except (ValueError, RecursionError) as e:  # nested too deeply, an integer of 5000 digits
+        why = str(e).splitlines()[0] if str(e) else "nested too deeply"
+        raise BtlangError(f"--sensors: unreadable JSON: {why}") from None
     if isinstance(value, list):
         if not value:
             raise BtlangError("--sensors: the list of ticks is empty")

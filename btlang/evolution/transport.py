@@ -287,11 +287,13 @@ class HubBridge:
 def endpoint(address: str) -> str:
     """A ZeroMQ endpoint from ``tcp://HOST:PORT``, ``HOST:PORT`` or ``ipc://PATH``."""
     address = address.strip()
-    if "://" in address:
-        return address
-    host, sep, port = address.rpartition(":")
-    if not sep or not host or not (port.isdigit() or port == "*"):
-        raise TransportError(f"bad address {address!r}: expected HOST:PORT or tcp://HOST:PORT")
+    scheme, sep, rest = address.partition("://")
+    if sep and scheme != "tcp":
+        return address  # ipc://PATH and the like: ZeroMQ checks them
+    host, colon, port = (rest if sep else address).rpartition(":")
+    if not colon or not host or not (port == "*" or (port.isdigit() and int(port) <= 65535)):
+        raise TransportError(f"bad address {address!r}: expected HOST:PORT or tcp://HOST:PORT "
+                             "with a port of 0..65535 (or *)")
     return f"tcp://{host}:{port}"
 
 
