@@ -114,3 +114,25 @@ def test_bad_paths_exit_1_without_traceback(tmp_path, capsys):
     assert btc(capsys)[0] == 2
     rc, out, err = btc(capsys, "list", str(tmp_path / "r" / "logs"))
     assert rc == 0 and "no runs under" in err
+
+
+def test_a_damaged_store_is_a_clear_error_and_does_not_hide_the_others(tmp_path, capsys):
+    import sqlite3
+
+    make_run(tmp_path / "runs" / "good")
+    for name, damage in (("dropped", "DROP TABLE migrations"),
+                         ("badconfig", "UPDATE runs SET config = '{bad'"),
+                         ("listconfig", "UPDATE runs SET config = '[1]'")):
+        make_run(tmp_path / "runs" / name)
+        with sqlite3.connect(tmp_path / "runs" / name / "run.sqlite") as db:
+            db.execute(damage)
+    for name, words in (("dropped", "damaged run store: no table migrations"),
+                        ("badconfig", "damaged run store: Expecting property name"),
+                        ("listconfig", "damaged run store: the run's config is not a JSON object")):
+        for command in ("show", "best"):
+            rc, out, err = btc(capsys, command, str(tmp_path / "runs" / name))
+            assert (rc, out) == (1, "") and words in err and "internal error" not in err
+    rc, out, err = btc(capsys, "list", str(tmp_path / "runs"))
+    assert rc == 0 and err.count("warning") == 3
+    rows = {line.split()[0].rsplit("/", 1)[-1]: line.split()[1] for line in out.splitlines()[1:]}
+    assert rows == {"good": "finished", "dropped": "damaged", "badconfig": "damaged", "listconfig": "damaged"}

@@ -19,7 +19,7 @@ from typing import TextIO
 
 from btlang.cli.outputs import guard_output
 from btlang.errors import BtlangError, UsageError
-from btlang.evolution.store import DB_NAME, RunStore, find_runs
+from btlang.evolution.store import DB_NAME, RunStore, StoreError, find_runs
 
 DEFAULT_RUNS_DIR = "runs"
 
@@ -106,7 +106,12 @@ def cmd_list(args: argparse.Namespace) -> int:
         if not Path(d).is_dir():
             raise BtlangError(f"{d}: no such folder")
         for run_dir in find_runs(d):
-            store = RunStore.open(run_dir)
+            try:
+                store = RunStore.open(run_dir)
+            except StoreError as e:  # one damaged store does not hide the others
+                print(f"btc runs: warning: {e}", file=sys.stderr)
+                rows.append([str(run_dir), "damaged", "", "", "", "", ""])
+                continue
             try:
                 info = store.info()
                 gens = store.generations()

@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import socket
 import sqlite3
 import threading
@@ -132,6 +133,7 @@ CREATE TABLE fresh_evaluations (
 );
 """
 SCHEMA += FRESH_SCHEMA
+TABLES = tuple(re.findall(r"CREATE TABLE (\w+)", SCHEMA))  # every table a store of this version has
 # How a store of an older version is brought up to SCHEMA_VERSION: from version v, run
 # MIGRATIONS[v] (one transaction with the version update), then v + 1, ...
 MIGRATIONS = {1: FRESH_SCHEMA}
@@ -292,7 +294,28 @@ class RunStore:
         elif found != SCHEMA_VERSION:
             conn.close()
             raise StoreError(f"{path}: schema version {found}, this btlang reads {SCHEMA_VERSION}")
+        problem = cls._damage(conn)
+        if problem:
+            conn.close()
+            raise StoreError(f"{path}: damaged run store: {problem}")
         return cls(path.parent, conn)
+
+    @staticmethod
+    def _damage(conn: sqlite3.Connection) -> str | None:
+        """What makes an opened store unusable (a table of the schema missing, a run whose
+        config is not a JSON object), or None; read once on open, so that every later query
+        may trust the schema."""
+        try:
+            tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+            missing = sorted(set(TABLES) - tables)
+            if missing:
+                return f"no table {', '.join(missing)}"
+            for (config,) in conn.execute("SELECT config FROM runs"):
+                if not isinstance(json.loads(config), dict):
+                    return "the run's config is not a JSON object"
+        except (sqlite3.DatabaseError, ValueError, TypeError) as e:
+            return str(e).splitlines()[0] if str(e) else type(e).__name__
+        return None
 
     @staticmethod
     def _migrate(conn: sqlite3.Connection, version: int) -> None:
