@@ -7,6 +7,15 @@ column only when it raises (as CPython's ``tomllib`` does). The CLI catches
 
 from __future__ import annotations
 
+_CONTROL = {c: f"\\x{c:02x}" for c in [*range(0x20), 0x7F] if c != 0x0A}
+
+
+def shown(text: str) -> str:
+    """``text`` safe for a terminal: control characters (ESC, NUL, CR, ...) as ``\\xNN``, so
+    bytes from a file or the network never reach the terminal raw. Every message the CLI
+    prints goes through this."""
+    return text.translate(_CONTROL)
+
 
 class BtlangError(Exception):
     """Any error caused by bad input (exit code 1 in the CLI)."""

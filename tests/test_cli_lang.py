@@ -362,3 +362,21 @@ def test_examples_check(path, capsys):
 @pytest.mark.parametrize("name", TEACHING_EXAMPLES)
 def test_teaching_examples_are_canonical(name, capsys):
     assert run(capsys, "fmt", "--check", str(EXAMPLES / name)) == (0, "", "")
+
+
+def test_control_characters_in_a_message_are_escaped(tmp_path, capsys):
+    p = write(tmp_path, "esc.bt", b"(seq bfr\x1b[31mont b\x00x success)")
+    code, out, err = run(capsys, "check", p)
+    assert (code, out) == (1, "")
+    assert err == f"{p}:1:6: error: malformed token 'bfr\\x1b[31mont'\n"
+
+
+@pytest.mark.parametrize("newline", ["\r\n", "\r"])
+def test_crlf_and_cr_only_files_read_as_lf_ones(tmp_path, capsys, newline):
+    text = "; a comment\n(seq bfront\n  succes)\n".replace("\n", newline)
+    p = write(tmp_path, "t.bt", text.encode())
+    assert run(capsys, "check", p) == (1, "", f"{p}:3:3: error: unknown node or define 'succes' "
+                                              "(did you mean 'success'?)\n")
+    good = write(tmp_path, "g.bt", text.replace("succes", "success").encode())
+    assert run(capsys, "check", good) == (0, f"{good}: ok, 3 nodes, depth 2\n", "")
+    assert run(capsys, "fmt", good) == (0, "; a comment\n(seq bfront success)\n", "")

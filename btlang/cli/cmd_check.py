@@ -13,7 +13,7 @@ import argparse
 import sys
 
 from btlang.ast import Program, depth, node_count
-from btlang.errors import BtlangError
+from btlang.errors import BtlangError, shown
 from btlang.parser import parse_program
 from btlang.parser.parser import read_bounded
 
@@ -52,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
         try:
             root = load_program(path).root
         except BtlangError as e:
-            print(e, file=sys.stderr)
+            print(shown(str(e)), file=sys.stderr)
             status = 1
             continue
         print(f"{display_name(path)}: ok, {node_count(root)} nodes, depth {depth(root)}")

@@ -24,8 +24,9 @@ import tempfile
 from dataclasses import dataclass, field
 
 from btlang.cli.cmd_check import STDIN, display_name, read_source
-from btlang.errors import BtlangError, ParseError, UsageError
+from btlang.errors import BtlangError, ParseError, UsageError, shown
 from btlang.parser import decode, parse_program
+from btlang.parser.parser import normalise_newlines
 from btlang.parser.printer import WIDTH, program_forms
 from btlang.parser.tokenizer import EOF, LPAREN, RPAREN, tokenize
 
@@ -183,7 +184,8 @@ def _inner_comment_error(source: str, filename: str, pos: int, count: int, sever
 def format_one(path: str, args: argparse.Namespace) -> bool:
     """Format one file as asked; True if it was already canonical."""
     name = display_name(path)
-    source = decode(read_source(path), name)
+    raw = decode(read_source(path), name)
+    source = normalise_newlines(raw)  # CRLF or CR-only files: comments and lines as LF ones
     rewrite = args.in_place or args.check
     text, comments = canonical_text(source, name, args.width, args.keep_defines or rewrite)
     if comments.inner and not args.check and not (args.in_place and args.drop_comments):
@@ -197,7 +199,7 @@ def format_one(path: str, args: argparse.Namespace) -> bool:
         if args.in_place:
             raise BtlangError(message)
         print(message, file=sys.stderr)
-    unchanged = text == source
+    unchanged = text == raw
     if args.check:
         if not unchanged:
             print(f"{name}: not in canonical form")
@@ -221,6 +223,6 @@ def run(args: argparse.Namespace) -> int:
             if not format_one(path, args) and args.check:
                 status = 1
         except BtlangError as e:
-            print(e, file=sys.stderr)
+            print(shown(str(e)), file=sys.stderr)
             status = 1
     return status

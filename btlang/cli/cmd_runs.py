@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import TextIO
 
 from btlang.cli.outputs import guard_output
-from btlang.errors import BtlangError, UsageError
+from btlang.errors import BtlangError, UsageError, shown
 from btlang.evolution.store import DB_NAME, RunStore, StoreError, find_runs
 
 DEFAULT_RUNS_DIR = "runs"
@@ -109,7 +109,7 @@ def cmd_list(args: argparse.Namespace) -> int:
             try:
                 store = RunStore.open(run_dir)
             except StoreError as e:  # one damaged store does not hide the others
-                print(f"btc runs: warning: {e}", file=sys.stderr)
+                print(f"btc runs: warning: {shown(str(e))}", file=sys.stderr)
                 rows.append([str(run_dir), "damaged", "", "", "", "", ""])
                 continue
             try:

@@ -14,7 +14,7 @@ import importlib
 import os
 import sys
 
-from btlang.errors import BtlangError, UsageError
+from btlang.errors import BtlangError, UsageError, shown
 
 # name -> (module, one-line help). Order is the order of `btc --help`.
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -68,10 +68,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(modules[args.command].run(args) or 0)  # type: ignore[attr-defined]
     except UsageError as e:
-        print(f"btc {args.command}: error: {e}", file=sys.stderr)
+        print(f"btc {args.command}: error: {shown(str(e))}", file=sys.stderr)
         return 2
     except BtlangError as e:
-        text = str(e)
+        text = shown(str(e))
         print(text if ": error: " in text else f"btc {args.command}: error: {text}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
@@ -82,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as e:  # a bug in btlang: still no traceback unless asked for
         if os.environ.get("BTC_TRACEBACK"):
             raise
-        print(f"btc {args.command}: internal error: {type(e).__name__}: {e} "
+        print(f"btc {args.command}: internal error: {type(e).__name__}: {shown(str(e))} "
               "(set BTC_TRACEBACK=1 for details)", file=sys.stderr)
         return 3
 

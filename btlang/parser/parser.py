@@ -276,6 +276,8 @@ class _Parser:
             else:
                 args.append(self.number_arg(name, pos, spec))
         n_children = sum(1 for a in args if isinstance(a, Node))
+        if self.peek().type == EOF:  # the file ended inside this node: that is the error to report
+            self.expect_close(f"the arguments of '{name}'")
         if kind.variadic and n_children < kind.n_children_min:
             raise self.error(
                 f"'{name}' needs at least {kind.n_children_min} children, found {n_children}",
@@ -452,12 +454,18 @@ def parse_program(source: str | bytes, filename: str = "<input>") -> Program:
     """Parse a whole file: its defines and its root tree."""
     if isinstance(source, bytes):
         source = decode(source, filename)
-    return _Parser(source, filename).parse_file()
+    return _Parser(normalise_newlines(source), filename).parse_file()
 
 
 def parse(source: str | bytes, filename: str = "<input>") -> Node:
     """Parse a file's text to its root tree, defines expanded."""
     return parse_program(source, filename).root
+
+
+def normalise_newlines(text: str) -> str:
+    """CRLF and lone CR line ends as LF, so that comments end and lines count the same
+    whatever system wrote the file."""
+    return text.replace("\r\n", "\n").replace("\r", "\n") if "\r" in text else text
 
 
 def decode(data: bytes, filename: str = "<input>") -> str:
