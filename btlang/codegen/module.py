@@ -132,7 +132,12 @@ def build_source(consts: dict[str, object], controller: str, header: str = "") -
 
 
 def load_generated(src: str, prefix: str = "bt_sim") -> ModuleType:
-    """Write ``src`` to the cache folder (atomically, content-addressed) and import it."""
+    """Write ``src`` to the cache folder (atomically, content-addressed) and import it.
+
+    A cached file is used only if its content is ``src`` exactly (the hash in its name is
+    the hash of what it must hold): a truncated, stale or tampered file is written again.
+    The module is compiled from ``src`` itself, never from a cached ``.pyc``; the file is
+    there because Taichi reads kernel source back from it."""
     h = hashlib.sha256(src.encode()).hexdigest()[:16]
     name = f"{prefix}_{h}"
     if name in sys.modules:
@@ -140,13 +145,24 @@ def load_generated(src: str, prefix: str = "bt_sim") -> ModuleType:
     folder = cache_dir() / "generated"
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"{name}.py"
-    if not path.exists():
+    if not _holds(path, src):
         tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(src)
+        tmp.write_text(src, encoding="utf-8")
         os.replace(tmp, path)
     spec = importlib.util.spec_from_file_location(name, path)
-    assert spec is not None and spec.loader is not None
+    assert spec is not None
     mod = importlib.util.module_from_spec(spec)
     sys.modules[name] = mod
-    spec.loader.exec_module(mod)
+    try:
+        exec(compile(src, str(path), "exec", dont_inherit=True), mod.__dict__)  # not our __future__s
+    except BaseException:
+        sys.modules.pop(name, None)
+        raise
     return mod
+
+
+def _holds(path: Path, src: str) -> bool:
+    try:
+        return path.read_text(encoding="utf-8") == src
+    except (OSError, UnicodeDecodeError):
+        return False
