@@ -27,6 +27,8 @@ from btlang.evolution.transport import (
     TransportError,
     ZmqTransport,
     endpoint,
+    load_keys,
+    make_keys,
 )
 
 TIMEOUT_S = 15.0
@@ -176,6 +178,72 @@ def test_endpoint(text, expected):
 def test_bad_endpoint(bad):
     with pytest.raises(TransportError, match="bad address"):
         endpoint(bad)
+
+
+@pytest.mark.parametrize("forger_keys", ["other", "none"])
+def test_with_swarm_keys_only_key_holders_are_heard(tmp_path, forger_keys):
+    """A listener with the swarm's keys hears a peer that holds them and never a forger at
+    another listed address, with other keys or none; the legitimate peer's messages are the
+    clock that says the forger had every chance."""
+    make_keys(tmp_path / "swarm")
+    keys = load_keys(tmp_path / "swarm")
+    other = None
+    if forger_keys == "other":
+        make_keys(tmp_path / "other")
+        other = load_keys(tmp_path / "other")
+    peer = ZmqTransport("tcp://127.0.0.1:*", [], island=1, keys=keys)
+    forger = ZmqTransport("tcp://127.0.0.1:*", [], island=2, keys=other)
+    listener = ZmqTransport("tcp://127.0.0.1:*", [peer.bound_endpoint, forger.bound_endpoint], island=0,
+                            keys=keys)
+    try:
+        heard: list[Migrant] = []
+        deadline = time.monotonic() + TIMEOUT_S
+        serial = 0
+        while sum(m.source_island == 1 for m in heard) < 20:
+            assert time.monotonic() < deadline, "the key holder was never heard"
+            peer.publish(Migrant(1, serial, "success", 1, 0.1, 0.0, 0))
+            forger.publish(Migrant(2, serial, "(invert success)", 1, 9.0, 0.0, 0))
+            serial += 1
+            time.sleep(0.01)
+            heard += listener.receive()
+        assert {m.source_island for m in heard} == {1}
+    finally:
+        for t in (peer, forger, listener):
+            t.close()
+
+
+def test_swarm_keys_are_made_once_and_bad_ones_are_clear_errors(tmp_path):
+    secret = make_keys(tmp_path / "k")
+    assert secret.stat().st_mode & 0o077 == 0  # private to its owner
+    keys = load_keys(tmp_path / "k")
+    assert len(keys.public) == len(keys.secret) == 40
+    with pytest.raises(TransportError, match="already holds swarm keys"):
+        make_keys(tmp_path / "k")
+    assert load_keys(tmp_path / "k") == keys  # not replaced
+    with pytest.raises(TransportError, match="no swarm keys here"):
+        load_keys(tmp_path / "missing")
+    (tmp_path / "bad").mkdir()
+    (tmp_path / "bad" / "swarm.key_secret").write_text("not a certificate\n")
+    with pytest.raises(TransportError, match="swarm.key_secret"):
+        load_keys(tmp_path / "bad")
+
+
+def test_an_open_link_is_announced_and_keys_need_a_network(tmp_path, capsys):
+    from btlang.cli.evolution_options import open_transport
+    from btlang.cli.main import main
+
+    transport = open_transport({"bind": "tcp://127.0.0.1:*", "peers": []}, 0, "island")
+    transport.close()
+    assert "is open: anyone who can reach it" in capsys.readouterr().err
+    make_keys(tmp_path / "k")
+    network = {"bind": "tcp://127.0.0.1:*", "peers": [], "keys": str(tmp_path / "k")}
+    transport = open_transport(network, 0, "island")
+    transport.close()
+    assert capsys.readouterr().err == ""
+    assert main(["evolve", "--keys", str(tmp_path / "k"), "--out", str(tmp_path / "run")]) == 2
+    assert "--keys is for networked runs" in capsys.readouterr().err
+    assert main(["keys", str(tmp_path / "k")]) == 1
+    assert "already holds swarm keys" in capsys.readouterr().err
 
 
 if __name__ == "__main__":

@@ -39,8 +39,10 @@ from pathlib import Path
 from btlang.cli.evolution_options import (
     DEFAULTS,
     Stopper,
+    add_keys_option,
     add_population_options,
     base_config,
+    open_transport,
     population_overrides,
     refuse_changes_on_resume,
 )
@@ -70,6 +72,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--pace", type=float, metavar="SECONDS",
                    help="with --bind: spend at least this many wall seconds per generation, so that a "
                         "fast machine keeps hearing a slow one (default: no pacing; kept for --resume)")
+    add_keys_option(p)
     p.add_argument("--out", help="run directory (default runs/evolve-YYYYmmdd-HHMMSS)")
     p.add_argument("--resume", metavar="DIR", help="continue the run checkpointed in DIR")
     p.add_argument("--fresh", type=int, default=256, metavar="N",
@@ -105,22 +108,23 @@ def _network(args: argparse.Namespace, saved: dict | None) -> dict | None:
     bind = args.bind or saved.get("bind")
     peers = list(args.peers) or list(saved.get("peers") or [])
     pace = args.pace if args.pace is not None else float(saved.get("pace") or 0.0)
+    keys = args.keys or saved.get("keys")
     if not bind:
         if args.peers:
             raise UsageError("--peer needs --bind ADDR (the address this process publishes on)")
         if args.pace is not None:
             raise UsageError("--pace is for networked runs; give --bind ADDR as well")
+        if args.keys:
+            raise UsageError("--keys is for networked runs; give --bind ADDR as well")
         return None
-    return {"bind": bind, "peers": peers, "pace": pace}
+    return {"bind": bind, "peers": peers, "pace": pace, "keys": keys}
 
 
 def _open_link(network: dict | None):
     """The ZeroMQ transport of a networked run (island -1: the bridge), or None."""
     if network is None:
         return None
-    from btlang.evolution.transport import ZmqTransport
-
-    return ZmqTransport(network["bind"], network["peers"], -1)
+    return open_transport(network, -1, "evolve")
 
 
 def _never_began(out: Path) -> bool:

@@ -25,8 +25,10 @@ from pathlib import Path
 
 from btlang.cli.evolution_options import (
     Stopper,
+    add_keys_option,
     add_population_options,
     base_config,
+    open_transport,
     population_overrides,
     refuse_changes_on_resume,
 )
@@ -55,6 +57,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--pace", type=float, metavar="SECONDS",
                    help="spend at least this many wall seconds per generation, listening for migrants "
                         "(the paper's robots took 12.2 s; default: no pacing; kept for --resume)")
+    add_keys_option(p)
     p.add_argument("--out", help="run directory shared by the islands (default runs/island-YYYYmmdd-HHMMSS); "
                                  "this island writes DIR/island-I/")
     p.add_argument("--resume", metavar="DIR",
@@ -169,7 +172,8 @@ def _open(args: argparse.Namespace):
             saved = state["network"]
             network = {"bind": args.bind or str(saved["bind"]),
                        "peers": args.peers or [str(p) for p in saved["peers"]],
-                       "pace": float(saved.get("pace", DEFAULT_PACE_S)) if args.pace is None else args.pace}
+                       "pace": float(saved.get("pace", DEFAULT_PACE_S)) if args.pace is None else args.pace,
+                       "keys": args.keys or saved.get("keys")}
             island = Island.from_state(state["island"], config)
         if island.index != index:
             raise BtlangError(f"{directory}: checkpoint of island {island.index}, not {index}")
@@ -194,7 +198,7 @@ def _open(args: argparse.Namespace):
         raise BtlangError(f"{directory}: already holds island {index} of a run "
                           f"(use --resume {out} --island {index}, or another --out)")
     network = {"bind": args.bind, "peers": list(args.peers),
-               "pace": DEFAULT_PACE_S if args.pace is None else args.pace}
+               "pace": DEFAULT_PACE_S if args.pace is None else args.pace, "keys": args.keys}
     island = Island(index, config)
     island.initialise()
 
@@ -206,12 +210,11 @@ def _open(args: argparse.Namespace):
 
 def run(args: argparse.Namespace) -> int:
     from btlang.cli.cmd_evolve import write_results
-    from btlang.evolution.transport import ZmqTransport
 
     config, island, open_store, directory, network = _open(args)
     # The transport comes up before the simulator compiles, so migrants published by
     # faster peers queue up meanwhile.
-    transport = ZmqTransport(network["bind"], network["peers"], island.index)
+    transport = open_transport(network, island.index, "island")
     try:
         if not args.quiet:
             print(f"btc island: island {island.index} ({config.pop} individuals, "

@@ -132,3 +132,23 @@ class Stopper:
             raise KeyboardInterrupt
         self.requested = True
         print(f"\n{self.message}", file=sys.stderr)
+
+
+def add_keys_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--keys", metavar="DIR",
+                   help="the swarm's CURVE keys (made by btc keys DIR, copied to every machine): only "
+                        "holders can send this process migrants (kept for --resume)")
+
+
+def open_transport(network: dict, island: int, command: str):
+    """The ZeroMQ transport of a networked run: authenticated with the swarm's keys when
+    ``network["keys"]`` names them, else open, with a warning saying so."""
+    from btlang.evolution.transport import ZmqTransport, load_keys
+
+    keys = load_keys(network["keys"]) if network.get("keys") else None
+    transport = ZmqTransport(network["bind"], network["peers"], island, keys=keys)
+    if keys is None:
+        print(f"btc {command}: warning: the link on {transport.bound_endpoint} is open: anyone who can reach "
+              "it or a peer's address can send migrants (make keys with btc keys DIR, then give --keys DIR "
+              "on every machine)", file=sys.stderr, flush=True)
+    return transport

@@ -30,6 +30,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "render": ("btlang.cli.cmd_render", "draw robot and frisbee trails from a trajectory log"),
     "evolve": ("btlang.cli.cmd_evolve", "evolve frisbee-pushing controllers (island-model GP)"),
     "island": ("btlang.cli.cmd_island", "run one island that migrates over ZeroMQ"),
+    "keys": ("btlang.cli.cmd_keys", "make the swarm's CURVE keys for authenticated migration"),
     "runs": ("btlang.cli.cmd_runs", "query a run store: list, show, best, export"),
 }
 

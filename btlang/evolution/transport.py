@@ -18,9 +18,11 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import uuid
 from collections import Counter, deque
 from dataclasses import asdict, dataclass
+from pathlib import Path
 from typing import Any, Protocol
 
 from btlang.errors import BtlangError
@@ -284,6 +286,51 @@ class HubBridge:
 # ---- ZeroMQ --------------------------------------------------------------------------------
 
 
+KEY_NAME = "swarm"  # btc keys DIR writes DIR/swarm.key (public) and DIR/swarm.key_secret
+
+
+@dataclass(frozen=True)
+class SwarmKeys:
+    """The swarm's CURVE key pair (Z85 text, as ZeroMQ takes it). Every island publishes as
+    a CURVE server with it and listens only to servers that hold it, so a process without the
+    secret key can neither send a migrant nor pass itself off as a peer."""
+
+    public: bytes
+    secret: bytes
+
+
+def make_keys(directory: str | os.PathLike[str]) -> Path:
+    """A new swarm key pair in ``directory`` (created if needed); the secret file is private to
+    its owner. Refuses to replace an existing pair. Returns the secret file's path."""
+    import zmq.auth
+
+    folder = Path(directory)
+    secret = folder / f"{KEY_NAME}.key_secret"
+    if secret.exists() or (folder / f"{KEY_NAME}.key").exists():
+        raise TransportError(f"{folder}: already holds swarm keys; refusing to replace them")
+    folder.mkdir(parents=True, exist_ok=True)
+    zmq.auth.create_certificates(str(folder), KEY_NAME)
+    os.chmod(secret, 0o600)
+    return secret
+
+
+def load_keys(directory: str | os.PathLike[str]) -> SwarmKeys:
+    """The key pair ``make_keys`` wrote in ``directory``, or a TransportError saying what is wrong."""
+    import zmq.auth
+
+    secret = Path(directory) / f"{KEY_NAME}.key_secret"
+    if not secret.is_file():
+        raise TransportError(f"{directory}: no swarm keys here (expected {secret}; make them with "
+                             f"btc keys {directory})")
+    try:
+        public, private = zmq.auth.load_certificate(str(secret))
+    except (OSError, ValueError, UnicodeDecodeError) as e:
+        raise TransportError(f"{secret}: unreadable swarm keys: {e}") from None
+    if not public or not private or len(public) != 40 or len(private) != 40:
+        raise TransportError(f"{secret}: not a CURVE key pair (expected 40-character Z85 keys)")
+    return SwarmKeys(public, private)
+
+
 def endpoint(address: str) -> str:
     """A ZeroMQ endpoint from ``tcp://HOST:PORT``, ``HOST:PORT`` or ``ipc://PATH``."""
     address = address.strip()
@@ -306,7 +353,7 @@ class ZmqTransport:
     with its random ``sender`` token), are dropped, so a shared peer list may include it.
     """
 
-    def __init__(self, bind: str, peers: list[str], island: int):
+    def __init__(self, bind: str, peers: list[str], island: int, keys: SwarmKeys | None = None):
         import zmq
 
         self._zmq = zmq
@@ -323,6 +370,14 @@ class ZmqTransport:
         self.pub.setsockopt(zmq.SNDHWM, ZMQ_HIGH_WATER_MARK)
         self.sub.setsockopt(zmq.RCVHWM, ZMQ_HIGH_WATER_MARK)
         self.sub.setsockopt(zmq.SUBSCRIBE, b"")
+        self.keys = keys
+        if keys is not None:  # set before bind and connect: CURVE is negotiated per connection
+            self.pub.curve_secretkey = keys.secret
+            self.pub.curve_publickey = keys.public
+            self.pub.curve_server = True
+            self.sub.curve_serverkey = keys.public  # hear only servers that hold the swarm's secret
+            self.sub.curve_secretkey = keys.secret
+            self.sub.curve_publickey = keys.public
         try:
             self.pub.bind(endpoint(bind))
         except zmq.ZMQError as e:
