@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import zipfile
 from dataclasses import dataclass, field, fields
 
 import numpy as np
@@ -29,6 +30,26 @@ ARRAYS = (
     "acting",
     "relocated",
 )
+
+
+# Each array's shape in ticks T, robots R (docs/trajectory-log.md): "T1" is T + 1.
+SHAPES = {"poses": ("T1", "R", 3), "frisbee": ("T1", 2), "vblue": ("T", "R", 2), "vup": ("T", "R", 2),
+          "vattr": ("T", "R", 2), "vprox": ("T", "R", 2), "prox": ("T", "R", 8), "blue": ("T", "R", 3),
+          "wheels": ("T", "R", 2), "status": ("T", "R"), "acting": ("T", "R"), "relocated": ("T",)}
+
+
+def _shape_problem(arrays: dict[str, np.ndarray]) -> str | None:
+    """What makes the arrays' shapes disagree with one log of T ticks and R robots, or None."""
+    status = arrays["status"]
+    if status.ndim != 2:
+        return f"status has shape {status.shape}, expected (ticks, robots)"
+    sizes = {"T": status.shape[0], "T1": status.shape[0] + 1, "R": status.shape[1]}
+    for name, spec in SHAPES.items():
+        want = tuple(sizes[d] if isinstance(d, str) else d for d in spec)
+        if arrays[name].shape != want:
+            return f"{name} has shape {arrays[name].shape}, expected {want} for {sizes['T']} ticks of " \
+                   f"{sizes['R']} robots"
+    return None
 
 
 @dataclass
@@ -65,15 +86,30 @@ class TrajectoryLog:
 
     @staticmethod
     def load(path: str) -> TrajectoryLog:
+        """The log in ``path``, every array checked for its shape (a BtlangError says what is
+        wrong: not an .npz archive, an array missing, a shape that does not fit the others)."""
+        def bad(reason: str) -> BtlangError:
+            return BtlangError(f"{path}: not a btlang trajectory log (.npz from `btc sim --log`): {reason}")
+
         try:
+            with open(path, "rb") as f:
+                if f.read(4) != b"PK\x03\x04":
+                    raise bad("not an .npz archive")
             with np.load(path, allow_pickle=False) as data:
+                missing = [name for name in ARRAYS if name not in data]
+                if missing:
+                    raise bad(f"no array {missing[0]!r}")
                 arrays = {name: data[name] for name in ARRAYS}
                 meta = json.loads(str(data["meta"])) if "meta" in data else {}
-        except (OSError, KeyError, ValueError) as e:
-            reason = str(e).split(". ")[0]
-            raise BtlangError(
-                f"{path}: not a btlang trajectory log (.npz from `btc sim --log`): {reason}"
-            ) from None
+        except BtlangError:
+            raise
+        except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile) as e:
+            raise bad(str(e).split(". ")[0] or type(e).__name__) from None
+        problem = _shape_problem(arrays)
+        if problem:
+            raise bad(problem)
+        if not isinstance(meta, dict):
+            raise bad("its meta is not a JSON object")
         return TrajectoryLog(**arrays, meta=meta)
 
     def first_difference(self, other: TrajectoryLog) -> tuple[int, str] | None:

@@ -380,3 +380,26 @@ def test_crlf_and_cr_only_files_read_as_lf_ones(tmp_path, capsys, newline):
     good = write(tmp_path, "g.bt", text.replace("succes", "success").encode())
     assert run(capsys, "check", good) == (0, f"{good}: ok, 3 nodes, depth 2\n", "")
     assert run(capsys, "fmt", good) == (0, "; a comment\n(seq bfront success)\n", "")
+
+
+def test_fmt_in_place_goes_on_after_a_file_it_cannot_rewrite(tmp_path, capsys, monkeypatch):
+    import os
+
+    from btlang.cli import cmd_fmt
+
+    stuck = write(tmp_path, "stuck.bt", "(seq   bfront success)\n")
+    other = write(tmp_path, "other.bt", "(seq   bfront success)\n")
+    real_replace = os.replace
+
+    def replace(src, dst):  # the file system refuses this one target (read-only mount, immutable)
+        if os.path.basename(dst) == "stuck.bt":
+            raise PermissionError(1, "Operation not permitted")
+        return real_replace(src, dst)
+
+    monkeypatch.setattr(cmd_fmt.os, "replace", replace)
+    code, out, err = run(capsys, "fmt", "-i", stuck, other)
+    assert code == 1
+    assert err == f"{stuck}: error: cannot rewrite file: Operation not permitted (file left unchanged)\n"
+    assert Path(stuck).read_text() == "(seq   bfront success)\n"
+    assert Path(other).read_text() == "(seq bfront success)\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["other.bt", "stuck.bt"]  # no temporary left

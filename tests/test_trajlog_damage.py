@@ -1,0 +1,59 @@
+"""A damaged trajectory log is a clear error naming what is wrong, never an internal error."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from btlang.errors import BtlangError
+from btlang.parser import parse
+from runtime import api
+from runtime.trajlog import ARRAYS, TrajectoryLog
+
+
+@pytest.fixture(scope="module")
+def good(tmp_path_factory):
+    path = tmp_path_factory.mktemp("log") / "good.npz"
+    api.log_trajectory(parse("(sel avoiding (movcv vgoal 1 0))"), robots=2, seconds=1).save(str(path))
+    return path
+
+
+def rewritten(tmp_path, good, change) -> str:
+    arrays = dict(np.load(good))
+    change(arrays)
+    path = tmp_path / "changed.npz"
+    np.savez(path, **arrays)
+    return str(path)
+
+
+def test_a_good_log_loads(good):
+    log = TrajectoryLog.load(str(good))
+    assert log.ticks == 10 and log.robots == 2
+
+
+@pytest.mark.parametrize("make, words", [
+    (lambda tmp, good: tmp.joinpath("text.npz").write_text("garbage") and str(tmp / "text.npz"),
+     "not an .npz archive"),
+    (lambda tmp, good: tmp.joinpath("cut.npz").write_bytes(good.read_bytes()[:2000]) and str(tmp / "cut.npz"),
+     "not a zip file"),
+    (lambda tmp, good: rewritten(tmp, good, lambda a: a.pop("poses")), "no array 'poses'"),
+    (lambda tmp, good: rewritten(tmp, good, lambda a: a.update(vup=a["vup"][:-1])),
+     "vup has shape (9, 2, 2), expected (10, 2, 2) for 10 ticks of 2 robots"),
+    (lambda tmp, good: rewritten(tmp, good, lambda a: a.update(prox=a["prox"][:, :, :7])),
+     "prox has shape (10, 2, 7), expected (10, 2, 8)"),
+    (lambda tmp, good: rewritten(tmp, good, lambda a: a.update(status=a["status"][:, 0])),
+     "status has shape (10,), expected (ticks, robots)"),
+    (lambda tmp, good: rewritten(tmp, good, lambda a: a.update(frisbee=np.array([object()], dtype=object))),
+     "not a btlang trajectory log"),
+])
+def test_a_damaged_log_is_a_clear_error(tmp_path, good, make, words):
+    path = make(tmp_path, good)
+    with pytest.raises(BtlangError) as err:
+        TrajectoryLog.load(path)
+    assert words in str(err.value) and str(err.value).startswith(f"{path}: not a btlang trajectory log")
+
+
+def test_every_array_has_a_shape_to_be_checked_against():
+    from runtime.trajlog import SHAPES
+
+    assert set(SHAPES) == set(ARRAYS)
