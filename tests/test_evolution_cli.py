@@ -72,22 +72,29 @@ def test_resume_reproduces_the_uninterrupted_run(tmp_path):
 
 
 def test_bad_settings_are_clear_errors(tmp_path, capsys):
-    assert evolve("--pop", "1", "--out", str(tmp_path / "x")) == 1
-    assert "pop must be at least 2" in capsys.readouterr().err
-    assert evolve("--profile", "moon", "--out", str(tmp_path / "y")) == 1
+    """A bad flag value is bad usage (exit 2); a bad file is bad input (exit 1); nothing is
+    written either way."""
+    assert evolve("--pop", "1", "--out", str(tmp_path / "x")) == 2
+    assert "pop must be at least 2" in capsys.readouterr().err and not (tmp_path / "x").exists()
+    assert evolve("--profile", "moon", "--out", str(tmp_path / "y")) == 2
     assert "unknown physics profile" in capsys.readouterr().err and not (tmp_path / "y").exists()
+    model = tmp_path / "model.json"
+    model.write_text('{"robot": {"rab_min": 0.6, "rab_max": 0.5}}')
+    assert evolve("--model", str(model), "--out", str(tmp_path / "z")) == 1
+    assert "rab_min (0.6) must be below" in capsys.readouterr().err and not (tmp_path / "z").exists()
     assert evolve("--resume", str(tmp_path / "missing")) == 1
     assert "no run store" in capsys.readouterr().err
     assert evolve("--resume", str(tmp_path), "--pop", "8") == 2
-    for flag, value, words in (("--minutes", "inf", "minutes must be a finite number"),
-                               ("--seconds", "inf", "seconds must be a finite number"),
-                               ("--seconds", "nan", "seconds must be a finite number"),
-                               ("--seconds", "0.01", "at least one control step (0.1 s)")):
+    for flag, value, words in (("--minutes", "inf", "expected a positive, finite number, got inf"),
+                               ("--seconds", "inf", "expected a positive, finite number, got inf"),
+                               ("--seconds", "nan", "expected a positive, finite number, got nan"),
+                               ("--seconds", "0.01", "expected at least one control step (0.1 s)")):
         out = tmp_path / f"bad{flag}{value}"
-        assert evolve(flag, value, "--out", str(out)) == 1
+        with pytest.raises(SystemExit) as usage:
+            evolve(flag, value, "--out", str(out))
         err = capsys.readouterr().err
-        assert words in err and "internal error" not in err
-        assert not out.exists()  # nothing to trip a retry ("already holds a run")
+        assert usage.value.code == 2 and f"argument {flag}: {words}" in err
+        assert not out.exists()
 
 
 def test_the_ea_is_chosen_by_name_and_kept_by_the_run(tmp_path, capsys):
@@ -118,7 +125,7 @@ def test_the_ea_is_chosen_by_name_and_kept_by_the_run(tmp_path, capsys):
     with pytest.raises(SystemExit) as stop:
         evolve(*TINY, "--ea", "mine", "--out", str(tmp_path / "z"))
     assert stop.value.code == 2 and "invalid choice: 'mine'" in capsys.readouterr().err
-    assert evolve(*TINY, "--p-crossover", "0.8", "--p-mutant", "0.5", "--out", str(tmp_path / "w")) == 1
+    assert evolve(*TINY, "--p-crossover", "0.8", "--p-mutant", "0.5", "--out", str(tmp_path / "w")) == 2
     assert "p_crossover + p_mutant must be at most 1" in capsys.readouterr().err
     assert not (tmp_path / "w").exists()
 

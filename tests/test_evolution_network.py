@@ -118,7 +118,7 @@ def test_btc_evolve_with_btc_island_and_resume_reconnects(tmp_path):
         finish({"btc evolve": evolve})
         state = json.loads((ev_dir / "checkpoint.json").read_text())
         assert state["network"] == {"bind": f"tcp://127.0.0.1:{ev_port}",
-                                    "peers": [f"127.0.0.1:{is_port}"], "pace": 0.2}
+                                    "peers": [f"127.0.0.1:{is_port}"], "pace": 0.2, "keys": None}
         # --resume reconnects with the saved --bind/--peer/--pace (none given here).
         resumed = start(["evolve", "--resume", str(ev_dir), "--generations", str(total), "--quiet",
                          "--fresh", "0"],
@@ -189,9 +189,9 @@ def test_network_option_errors(tmp_path, capsys):
     rc, err = btc("evolve", "--pace", "1", "--out", out)
     assert rc == 2 and "--pace is for networked runs" in err
     rc, err = btc("evolve", "--island-offset", "-1", "--out", out)
-    assert rc == 1 and "island_offset" in err and "Traceback" not in err
+    assert rc == 2 and "island_offset" in err and "Traceback" not in err
     rc, err = btc("evolve", "--bind", "nonsense", "--out", out)
-    assert rc == 1 and "bad address" in err
+    assert rc == 2 and "bad address" in err
     assert not (tmp_path / "x").exists()  # a failed start leaves nothing behind
 
 

@@ -75,17 +75,13 @@ def test_compile_writes_readable_taichi_source(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("command", ["sim", "equiv", "coverage"])
-@pytest.mark.parametrize("seconds", ["inf", "nan", "0.01"])
-def test_a_run_length_that_is_not_a_finite_number_of_steps_is_a_clear_error(command, seconds, capsys):
+@pytest.mark.parametrize("seconds, words", [("inf", "expected a positive, finite number, got inf"),
+                                            ("nan", "expected a positive, finite number, got nan"),
+                                            ("0.01", "expected at least one control step (0.1 s)")])
+def test_a_run_length_that_is_not_a_finite_number_of_steps_is_bad_usage(command, seconds, words, capsys):
     tree = str(EXAMPLES / "pusher.bt")
     files = [tree, tree] if command == "equiv" else [tree]
-    if seconds == "nan" and command == "sim":  # sim's own argument type refuses it first
-        with pytest.raises(SystemExit) as usage:
-            main([command, *files, "--seconds", seconds])
-        assert usage.value.code == 2 and "expected a positive number, got nan" in capsys.readouterr().err
-        return
-    code = main([command, *files, "--seconds", seconds])
-    err = capsys.readouterr().err
-    assert code == 1
-    assert err == (f"btc {command}: error: seconds must be a finite number, at least one control step "
-                   f"(0.1 s), got {float(seconds):g}\n")
+    with pytest.raises(SystemExit) as usage:
+        main([command, *files, "--seconds", seconds])
+    assert usage.value.code == 2
+    assert f"btc: error: argument --seconds: {words}" in capsys.readouterr().err

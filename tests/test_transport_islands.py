@@ -158,7 +158,7 @@ def test_island_cli_errors(tmp_path, capsys):
     rc, err = btc("island", "--out", str(tmp_path))
     assert rc == 2 and "--bind ADDR is required" in err
     rc, err = btc("island", "--bind", "nonsense", "--out", str(tmp_path))
-    assert rc == 1 and "bad address" in err and "Traceback" not in err
+    assert rc == 2 and "bad address" in err and "Traceback" not in err
     rc, err = btc("island", "--resume", str(tmp_path / "nothing"), "--island", "3")
     assert rc == 1 and "no island checkpoint" in err
     rc, err = btc("island", "--resume", str(tmp_path), "--pop", "9")

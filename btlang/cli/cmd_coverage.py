@@ -13,6 +13,7 @@ import argparse
 import numpy as np
 
 from btlang.ast import Node, node_count, with_prefix
+from btlang.cli.arguments import duration
 from btlang.cli.cmd_reduce import read_tree
 from btlang.errors import BtlangError, UsageError
 from btlang.interpreter import flatten
@@ -28,7 +29,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sims", type=int, default=DEFAULT_SIMS, metavar="K",
                    help=f"number of simulations (default {DEFAULT_SIMS})")
     p.add_argument("--robots", type=int, default=9, metavar="N", help="swarm size (default 9)")
-    p.add_argument("--seconds", type=float, default=60.0, metavar="T", help="seconds per run (default 60)")
+    p.add_argument("--seconds", type=duration, default=60.0, metavar="T", help="seconds per run (default 60)")
     p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     p.add_argument("--evolved", action="store_true", help="FILE holds only the evolved part")
     p.add_argument("--model", metavar="FILE",

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 
 from btlang.ast import with_prefix
+from btlang.cli.arguments import duration
 from btlang.cli.cmd_reduce import read_tree
 from btlang.errors import UsageError
 from btlang.reducer import equiv
@@ -23,7 +24,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--group", action="store_true", help="sort the files into functionally identical groups")
     p.add_argument("--robots", type=int, default=equiv.DEFAULT_ROBOTS, metavar="N",
                    help=f"swarm size (default {equiv.DEFAULT_ROBOTS})")
-    p.add_argument("--seconds", type=float, default=equiv.DEFAULT_SECONDS, metavar="T",
+    p.add_argument("--seconds", type=duration, default=equiv.DEFAULT_SECONDS, metavar="T",
                    help=f"simulated seconds per run (default {equiv.DEFAULT_SECONDS:g})")
     p.add_argument("--seeds", type=int, default=equiv.DEFAULT_SEEDS, metavar="K",
                    help=f"number of seeds (default {equiv.DEFAULT_SEEDS})")

@@ -42,6 +42,8 @@ from btlang.cli.evolution_options import (
     add_keys_option,
     add_population_options,
     base_config,
+    check_addresses,
+    flag_values,
     open_transport,
     population_overrides,
     refuse_changes_on_resume,
@@ -83,21 +85,23 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _config(args: argparse.Namespace) -> EAConfig:
-    return base_config(args).with_overrides(
-        islands=args.islands, island_offset=args.island_offset, swap_every=args.swap_every,
-        real_swarm=args.real_swarm, **population_overrides(args))
+    overrides = population_overrides(args)  # reads --model: a bad file is bad input (exit 1)
+    with flag_values():
+        return base_config(args).with_overrides(
+            islands=args.islands, island_offset=args.island_offset, swap_every=args.swap_every,
+            real_swarm=args.real_swarm, **overrides)
 
 
 def _check_simulation(config: EAConfig) -> None:
-    """Reject bad simulator settings before anything is written (BtlangError)."""
+    """Reject bad simulator settings before anything is written: the flags' (UsageError),
+    then the model's (BtlangError)."""
     from runtime.config import SimConfig
 
     for profile, start in ((config.profile, config.start), (config.real_profile, config.real_start)):
-        sim = SimConfig(robots=config.robots, seconds=config.seconds, profile=profile,
-                        start=start).with_model(config.model)
-        sim.physics  # noqa: B018 (validates the profile name)
-        if sim.ticks < 1:
-            raise BtlangError(f"--seconds {config.seconds:g} is shorter than one control step ({sim.dt}s)")
+        with flag_values():
+            sim = SimConfig(robots=config.robots, seconds=config.seconds, profile=profile, start=start)
+            sim.physics  # noqa: B018 (validates the profile name)
+        sim.with_model(config.model)
 
 
 def _network(args: argparse.Namespace, saved: dict | None) -> dict | None:
@@ -117,6 +121,7 @@ def _network(args: argparse.Namespace, saved: dict | None) -> dict | None:
         if args.keys:
             raise UsageError("--keys is for networked runs; give --bind ADDR as well")
         return None
+    check_addresses(bind, peers)
     return {"bind": bind, "peers": peers, "pace": pace, "keys": keys}
 
 

@@ -28,6 +28,8 @@ from btlang.cli.evolution_options import (
     add_keys_option,
     add_population_options,
     base_config,
+    check_addresses,
+    flag_values,
     open_transport,
     population_overrides,
     refuse_changes_on_resume,
@@ -66,8 +68,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _config(args: argparse.Namespace) -> EAConfig:
-    return base_config(args).with_overrides(
-        islands=len(args.peers) + 1, real_swarm=False, **population_overrides(args))
+    overrides = population_overrides(args)  # reads --model: a bad file is bad input (exit 1)
+    with flag_values():
+        return base_config(args).with_overrides(islands=len(args.peers) + 1, real_swarm=False, **overrides)
 
 
 class IslandRun:
@@ -197,6 +200,7 @@ def _open(args: argparse.Namespace):
     if (directory / CHECKPOINT).exists() or (directory / "run.sqlite").exists():
         raise BtlangError(f"{directory}: already holds island {index} of a run "
                           f"(use --resume {out} --island {index}, or another --out)")
+    check_addresses(args.bind, list(args.peers))
     network = {"bind": args.bind, "peers": list(args.peers),
                "pace": DEFAULT_PACE_S if args.pace is None else args.pace, "keys": args.keys}
     island = Island(index, config)

@@ -19,31 +19,12 @@ import math
 
 import numpy as np
 
+from btlang.cli.arguments import duration, positive_int
 from btlang.cli.cmd_check import load_program
 from btlang.errors import BtlangError, UsageError
 from btlang.stats import mean_ci95
 from runtime.config import PROFILES, STARTS, SimConfig, load_model, randomised
 from runtime.taichi_env import ARCHES
-
-
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected at least 1, got {v}")
-    return v
-
-
-def _positive_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not v > 0:
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text}")
-    return v
 
 
 def _fmt_ci(ci95: float) -> str:
@@ -56,11 +37,11 @@ MODEL_WHAT = "robot, arena, controller and physics numbers (docs/runtime.md)"
 def add_simulation_arguments(parser: argparse.ArgumentParser) -> None:
     d = SimConfig()
     parser.add_argument(
-        "--robots", type=_positive_int, default=d.robots, help=f"swarm size (default {d.robots})"
+        "--robots", type=positive_int, default=d.robots, help=f"swarm size (default {d.robots})"
     )
     parser.add_argument(
         "--seconds",
-        type=_positive_float,
+        type=duration,
         default=d.seconds,
         help=f"simulated time per run (default {d.seconds:g})",
     )
@@ -93,7 +74,7 @@ def add_simulation_arguments(parser: argparse.ArgumentParser) -> None:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("file", metavar="FILE", help="a .bt file (the tree is run as written)")
     add_simulation_arguments(parser)
-    parser.add_argument("--sims", type=_positive_int, default=1, help="number of simulations (default 1)")
+    parser.add_argument("--sims", type=positive_int, default=1, help="number of simulations (default 1)")
     parser.add_argument("--log", metavar="PATH", help="write the first simulation's trajectory log (.npz)")
     parser.add_argument("--json", action="store_true", help="print JSON")
 

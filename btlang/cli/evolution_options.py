@@ -10,8 +10,11 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 
-from btlang.errors import UsageError
+from btlang.cli.arguments import duration, positive_float
+from btlang.errors import BtlangError, UsageError
 from btlang.evolution.config import EA_PRESETS, RANKINGS, STARTS, EAConfig
 from runtime.taichi_env import ARCHES
 
@@ -25,7 +28,7 @@ def add_population_options(p: argparse.ArgumentParser, per: str = "") -> None:
     p.add_argument("--elite", type=int, help=f"elite{per} (default {d.elite}; pop/4 with --pop)")
     length = p.add_mutually_exclusive_group()
     length.add_argument("--generations", type=int, help="stop after this many generations")
-    length.add_argument("--minutes", type=float,
+    length.add_argument("--minutes", type=positive_float,
                         help=f"experiment minutes at {d.seconds_per_generation}s a generation "
                         f"(default {d.minutes:g})")
     p.add_argument("--ea", choices=sorted(EA_PRESETS),
@@ -54,7 +57,7 @@ def add_population_options(p: argparse.ArgumentParser, per: str = "") -> None:
     p.add_argument("--rank", choices=RANKINGS,
                    help=f"how an island ranks its population: by mean fitness, or by the 95%% lower bound "
                         f"(one evaluation counts half) (default {d.rank})")
-    p.add_argument("--seconds", type=float, help=f"simulated seconds per evaluation (default {d.seconds})")
+    p.add_argument("--seconds", type=duration, help=f"simulated seconds per evaluation (default {d.seconds})")
     p.add_argument("--robots", type=int, help=f"robots per swarm (default {d.robots})")
     p.add_argument("--seed", type=int, help=f"run seed, shared by all islands of a run (default {d.seed})")
     p.add_argument("--profile", help=f"physics profile of the evaluations (default {d.profile})")
@@ -84,6 +87,17 @@ def refuse_changes_on_resume(args: argparse.Namespace, also: tuple[str, ...] = (
     if changed:
         flag = "--" + changed[0].replace("_", "-")
         raise UsageError(f"--resume keeps the run's settings; cannot change {flag}")
+
+
+@contextmanager
+def flag_values() -> Iterator[None]:
+    """Settings built from command-line flags: a value they refuse is bad usage (exit 2)."""
+    try:
+        yield
+    except UsageError:
+        raise
+    except BtlangError as e:
+        raise UsageError(str(e)) from None
 
 
 def base_config(args: argparse.Namespace) -> EAConfig:
@@ -138,6 +152,15 @@ def add_keys_option(p: argparse.ArgumentParser) -> None:
     p.add_argument("--keys", metavar="DIR",
                    help="the swarm's CURVE keys (made by btc keys DIR, copied to every machine): only "
                         "holders can send this process migrants (kept for --resume)")
+
+
+def check_addresses(bind: str | None, peers: list[str]) -> None:
+    """--bind and --peer values in a form ZeroMQ takes (UsageError otherwise)."""
+    from btlang.evolution.transport import endpoint
+
+    with flag_values():
+        for address in ([bind] if bind else []) + list(peers):
+            endpoint(address)
 
 
 def open_transport(network: dict, island: int, command: str):

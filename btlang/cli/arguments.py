@@ -1,0 +1,39 @@
+"""Argument types shared by the subcommands: a bad value is bad usage (exit 2), said the same
+way by every command (``argument --seconds: expected ...``)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+CONTROL_STEP_S = 0.1  # runtime.config.SimConfig.dt: the shortest run is one control step
+MAX_SECONDS = 1e7  # about four months of simulated time: far beyond any run
+
+
+def positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected at least 1, got {v}")
+    return v
+
+
+def positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive, finite number, got {text}")
+    return v
+
+
+def duration(text: str) -> float:
+    """Simulated seconds: finite, at least one control step."""
+    v = positive_float(text)
+    if not CONTROL_STEP_S <= v <= MAX_SECONDS:
+        raise argparse.ArgumentTypeError(f"expected at least one control step ({CONTROL_STEP_S:g} s) "
+                                         f"and at most {MAX_SECONDS:g} s, got {text}")
+    return v
