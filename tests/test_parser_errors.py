@@ -111,3 +111,19 @@ def test_nesting_through_defines_is_limited_too():
     assert message == (
         "f.bt:2:492: error: using 'd1' here nests the tree deeper than 200 levels, which is not supported"
     )
+
+
+def test_depth_counts_tree_levels_whatever_the_leaf_is_written_as():
+    """``success`` and ``(success)`` are the same leaf, so they are as deep as each other:
+    200 levels parse, 201 do not, either way (and through a define too)."""
+    from btlang.ast import depth
+
+    for leaf in ("success", "(success)"):
+        ok = "(invert " * 199 + leaf + ")" * 199
+        assert depth(parse(ok)) == 200
+        too_deep = "(invert " * 200 + leaf + ")" * 200
+        expected = "f.bt:1:1601: error: trees nested deeper than 200 levels are not supported"
+        assert error_of(too_deep) == expected
+        assert depth(parse(f"(define d {leaf})\n" + "(invert " * 199 + "d" + ")" * 199)) == 200
+        message = error_of(f"(define d {leaf})\n" + "(invert " * 200 + "d" + ")" * 200)
+        assert message.startswith("f.bt:2:1601: error: ") and "deeper than 200 levels" in message

@@ -192,8 +192,6 @@ class _Parser:
             return self.named_tree(t, ())
         if t.type == LPAREN:
             self.open_parens.append(t.pos)
-            if len(self.open_parens) > MAX_NESTING:
-                raise self.error(f"trees nested deeper than {MAX_NESTING} levels are not supported", t.pos)
             head = self.next()
             if head.type != NAME:
                 if head.type == EOF:
@@ -226,7 +224,7 @@ class _Parser:
         if name == self.current_define:
             raise self.error(f"recursive define: '{name}' uses itself", t.pos)
         if name in self.defines:
-            if len(self.open_parens) + self.define_depths[name] > MAX_NESTING + 1:
+            if len(self.open_parens) + self.define_depths[name] > MAX_NESTING:
                 raise self.error(
                     f"using '{name}' here nests the tree deeper than {MAX_NESTING} levels, "
                     "which is not supported",
@@ -246,6 +244,14 @@ class _Parser:
         hint = _did_you_mean(name, [*NODES, *self.defines])
         raise self.error(f"unknown node or define '{name}'{hint}", t.pos)
 
+    def child_tree(self) -> Node:
+        """A child of the node whose '(' is open: the tree grows one level. Depth counts tree
+        levels, so ``success`` and ``(success)`` are as deep as each other."""
+        if len(self.open_parens) >= MAX_NESTING:
+            raise self.error(f"trees nested deeper than {MAX_NESTING} levels are not supported",
+                             self.peek().pos)
+        return self.parse_tree()
+
     def node_body(self, head: Token) -> Node:
         opened = self.open_parens[-1]
         kind = NODES[head.text]
@@ -255,7 +261,7 @@ class _Parser:
         for spec in kind.signature:
             if spec == "C+":
                 while self.peek().type not in (RPAREN, EOF, KEYWORD):
-                    args.append(self.parse_tree())
+                    args.append(self.child_tree())
                 continue
             pos += 1
             t = self.peek()
@@ -268,7 +274,7 @@ class _Parser:
                     t.pos,
                 )
             if spec == "C":
-                args.append(self.parse_tree())
+                args.append(self.child_tree())
             elif spec in ("W", "V"):
                 args.append(self.register_arg(name, pos, spec))
             elif spec in COMPONENT_KINDS:
