@@ -18,6 +18,9 @@ from runtime.trajlog import TrajectoryLog
 
 _SIMS: dict[tuple, Simulator] = {}
 MIN_SLOTS = 32  # batches are rounded up to a power of two >= this, so small runs share one compiled module
+# More simulations than this run in batches of this size: memory stays bounded whatever --sims
+# asks for, and every simulation's result is the same (randomness is keyed by seed and scenario).
+MAX_BATCH = 16384
 
 
 def slots_for(sims: int) -> int:
@@ -51,8 +54,16 @@ def simulate(
 ) -> EvalResult:
     """Run ``tree`` on every robot in ``sims`` scenarios (ids 0..sims-1)."""
     config = SimConfig(robots=robots, seconds=seconds, profile=profile, start=start).with_model(model)
-    sim = _simulator(config, sims, backend, arch)
-    return sim.evaluate([tree], np.zeros(sims, np.int64), np.arange(sims), seed)
+    batch = min(sims, MAX_BATCH)
+    sim = _simulator(config, batch, backend, arch)
+    parts = []
+    for first in range(0, sims, batch):
+        ids = np.arange(first, min(first + batch, sims))
+        parts.append(sim.evaluate([tree], np.zeros(len(ids), np.int64), ids, seed))
+    if len(parts) == 1:
+        return parts[0]
+    return EvalResult(np.concatenate([p.sum_dx for p in parts]), np.concatenate([p.f_raw for p in parts]),
+                      parts[0].seconds)
 
 
 def log_trajectory(
@@ -93,9 +104,14 @@ def tick_counts(
     from btlang.ast import node_count
 
     config = SimConfig(robots=robots, seconds=seconds, profile=profile).with_model(model)
-    sim = _simulator(config, sims, "bytecode", "cpu", count_ticks=True)
-    sim.reset(np.arange(sims), seed)
-    sim.load([tree], np.zeros(sims, np.int64))
-    sim.zero_counts()
-    sim.run(config.ticks)
-    return sim.tick_counts()[0, : node_count(tree)]
+    batch = min(sims, MAX_BATCH)
+    sim = _simulator(config, batch, "bytecode", "cpu", count_ticks=True)
+    total = np.zeros(node_count(tree), np.int64)
+    for first in range(0, sims, batch):
+        ids = np.arange(first, min(first + batch, sims))
+        sim.reset(ids, seed)
+        sim.load([tree], np.zeros(len(ids), np.int64))
+        sim.zero_counts()
+        sim.run(config.ticks)
+        total += sim.tick_counts()[0, : node_count(tree)]
+    return total

@@ -90,3 +90,20 @@ def test_controller_in_the_simulator_matches_reference_on_logged_sensors():
                 )
                 res = interp.tick(state, s, seed=3, sim=1, robot=r, tick=t)
                 assert (res.status, res.acting) == (log.status[t, r], log.acting[t, r]), (r, t)
+
+
+def test_many_simulations_run_in_batches_with_the_same_results(monkeypatch):
+    """--sims beyond api.MAX_BATCH runs in batches (bounded memory); every simulation's result
+    and the tick counts are those of one big batch."""
+    from btlang.parser import parse
+    from runtime import api
+
+    tree = parse("(sel avoiding (seq (movcv vgoal 1 10) (prob 0.5)))")
+    # 20 simulations in one batch, then in batches of 8, 8 and 4: one compiled size (32 slots)
+    whole = api.simulate(tree, seconds=2, sims=20, seed=3)
+    counts = api.tick_counts(tree, sims=20, seconds=2, seed=3)
+    monkeypatch.setattr(api, "MAX_BATCH", 8)
+    batched = api.simulate(tree, seconds=2, sims=20, seed=3)
+    assert np.array_equal(batched.f_raw, whole.f_raw) and np.array_equal(batched.sum_dx, whole.sum_dx)
+    assert len(batched.f_raw) == 20
+    assert np.array_equal(api.tick_counts(tree, sims=20, seconds=2, seed=3), counts)
