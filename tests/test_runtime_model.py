@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from btlang.cli.main import build_parser, main
 from btlang.errors import BtlangError
@@ -236,3 +238,44 @@ def test_every_number_of_a_model_has_a_range():
 def test_model_numbers_that_contradict_each_other_are_refused(model, expected):
     with pytest.raises(BtlangError, match=re.escape(expected)):
         SimConfig().with_model(model)
+
+
+_SCALARS = st.one_of(st.none(), st.booleans(), st.integers(-10**6, 10**6), st.floats(), st.text(max_size=5))
+_VALUES = st.recursive(
+    _SCALARS,
+    lambda inner: st.lists(inner, max_size=9) | st.dictionaries(st.text(max_size=5), inner, max_size=3),
+    max_leaves=12)
+
+
+def _field_names():
+    from runtime.config import MODEL_SECTIONS, model_fields
+
+    return {section: sorted(model_fields(section)) for section in MODEL_SECTIONS}
+
+
+@st.composite
+def _models(draw):
+    """Model-shaped JSON: mostly known sections and fields with any values, sometimes not."""
+    names = _field_names()
+    model = {}
+    for section in draw(st.lists(st.sampled_from([*names, "robots", "_c"]), max_size=4, unique=True)):
+        fields_ = names.get(section, ["x"])
+        keys = draw(st.lists(st.sampled_from([*fields_, "nope", "_c"]), max_size=4, unique=True))
+        model[section] = {k: draw(_VALUES) for k in keys} if draw(st.integers(0, 9)) else draw(_VALUES)
+    return model if draw(st.integers(0, 19)) else draw(_VALUES)
+
+
+@settings(max_examples=400, deadline=None)
+@given(model=_models())
+def test_any_model_file_is_applied_or_refused_with_a_clear_error(tmp_path_factory, model):
+    """Fuzz: whatever JSON a model file holds, loading and applying it either works or is a
+    one-line BtlangError naming the file; never another exception, never a config that fails later."""
+    path = tmp_path_factory.mktemp("m") / "model.json"
+    path.write_text(json.dumps(model))
+    try:
+        config = SimConfig().with_model(load_model(path))
+    except BtlangError as e:
+        assert "\n" not in str(e)
+        return
+    assert config.ticks >= 1 and config.robot.diameter > 0 and config.controller.v_max > 0
+    config.physics  # noqa: B018 (the profile with the overrides is whole)
