@@ -7,7 +7,10 @@ column only when it raises (as CPython's ``tomllib`` does). The CLI catches
 
 from __future__ import annotations
 
-_CONTROL = {c: f"\\x{c:02x}" for c in [*range(0x20), 0x7F] if c != 0x0A}
+# C0 and C1 controls (but the newline) and the bidirectional overrides, which can rewrite what
+# a terminal shows.
+_CONTROL = {c: f"\\x{c:02x}" for c in [*range(0x20), *range(0x7F, 0xA0)] if c != 0x0A}
+_CONTROL |= {c: f"\\u{c:04x}" for c in [*range(0x202A, 0x202F), *range(0x2066, 0x206A)]}
 
 
 def shown(text: str) -> str:

@@ -189,6 +189,9 @@ class SimConfig:
              f"robot.rab_min ({r.rab_min:g}) must be below robot.rab_max ({r.rab_max:g})"),
             (abs(a.start_left_x) < a.half_x, f"arena.start_left_x ({a.start_left_x:g}) must lie inside the "
                                              f"arena (|x| < half_x = {a.half_x:g})"),
+            (a.start_left_x - (-a.half_x) >= 2 * (r.radius + a.start_margin),
+             f"arena.start_left_x ({a.start_left_x:g}) leaves no room for a robot between it and the wall "
+             f"at -{a.half_x:g}"),
             (a.frisbee_diameter < 2 * min(a.half_x, a.half_y),
              f"arena.frisbee_diameter ({a.frisbee_diameter:g}) must fit inside the arena"),
             (r.diameter < 2 * min(a.half_x, a.half_y),

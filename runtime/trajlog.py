@@ -38,6 +38,10 @@ SHAPES = {"poses": ("T1", "R", 3), "frisbee": ("T1", 2), "vblue": ("T", "R", 2),
           "wheels": ("T", "R", 2), "status": ("T", "R"), "acting": ("T", "R"), "relocated": ("T",)}
 
 
+# Each array's numpy dtype kind: floats, booleans, integers.
+KINDS = {name: "f" for name in SHAPES} | {"blue": "b", "relocated": "b", "status": "iu", "acting": "iu"}
+
+
 def _shape_problem(arrays: dict[str, np.ndarray]) -> str | None:
     """What makes the arrays' shapes disagree with one log of T ticks and R robots, or None."""
     status = arrays["status"]
@@ -45,6 +49,8 @@ def _shape_problem(arrays: dict[str, np.ndarray]) -> str | None:
         return f"status has shape {status.shape}, expected (ticks, robots)"
     sizes = {"T": status.shape[0], "T1": status.shape[0] + 1, "R": status.shape[1]}
     for name, spec in SHAPES.items():
+        if arrays[name].dtype.kind not in KINDS[name]:
+            return f"{name} holds {arrays[name].dtype} values"
         want = tuple(sizes[d] if isinstance(d, str) else d for d in spec)
         if arrays[name].shape != want:
             return f"{name} has shape {arrays[name].shape}, expected {want} for {sizes['T']} ticks of " \
@@ -103,7 +109,7 @@ class TrajectoryLog:
                 meta = json.loads(str(data["meta"])) if "meta" in data else {}
         except BtlangError:
             raise
-        except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile) as e:
+        except (OSError, KeyError, ValueError, EOFError, RecursionError, zipfile.BadZipFile) as e:
             raise bad(str(e).split(". ")[0] or type(e).__name__) from None
         problem = _shape_problem(arrays)
         if problem:

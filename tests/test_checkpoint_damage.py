@@ -46,6 +46,26 @@ DAMAGE = {
     "a negative variance": (lambda s: s["islands"][1]["population"][3].update(var=-1.0), "var -1.0"),
     "a population too small": (lambda s: s["islands"][1]["population"].pop(), "7 individuals, for pop 8"),
     "an island missing": (lambda s: s["islands"].pop(), "1 islands for 2"),
+    "format true": (lambda s: s.update(format=True), "checkpoint format True, expected 1"),
+    "born as text": (lambda s: s["islands"][0]["population"][0].update(born="x"), "born 'x'"),
+    "an id beyond 64 bits": (lambda s: s["islands"][0]["population"][0].update(id=10**30),
+                             "individual id 1"),
+    "an island index beyond the range": (lambda s: s["islands"][0].update(index=10**13), "island index"),
+    "a negative serial": (lambda s: s["islands"][0].update(serial=-5), "island serial -5"),
+    "a fractional serial": (lambda s: s["islands"][0].update(serial=2.7), "island serial 2.7"),
+    "an id the island never gave": (lambda s: s["islands"][0]["population"][0].update(id=10**9 + 1),
+                                    "is not one this island has given"),
+    "an id twice": (lambda s: s["islands"][0]["population"][1].update(
+        id=s["islands"][0]["population"][0]["id"]),
+                    "an id twice"),
+    "two islands with one number": (lambda s: s["islands"][1].update(s["islands"][0]),
+                                    "islands numbered [0, 0]"),
+    "negative rejected counts": (lambda s: s["islands"][0].update(rejected={"bad tree": -3}),
+                                 "rejected counts"),
+    "an unknown rejection reason": (lambda s: s["islands"][0].update(rejected={"\x1b[1m": 1}),
+                                    "rejected counts"),
+    "a size limit of 0": (lambda s: s["config"].update(size_limit=0), "size_limit must be in 1..318"),
+    "a million robots": (lambda s: s["config"].update(robots=10**6), "robots must be in 1..16"),
 }
 
 
@@ -70,3 +90,15 @@ def test_an_undamaged_checkpoint_resumes_and_finishes(tmp_path):
     evo = Evolution.resume(tmp_path, toy_fitness)
     evo.run()
     assert evo.done and evo.generation == 3
+
+
+@pytest.mark.parametrize("network", [{"pace": "fast", "bind": "tcp://127.0.0.1:0", "peers": []},
+                                     {"bind": 5, "peers": []}, {"bind": "tcp://127.0.0.1:0", "peers": "abc"}])
+def test_damaged_network_settings_are_a_clear_error(tmp_path, capsys, network):
+    from btlang.cli.main import main
+
+    state = checkpointed(tmp_path)
+    state["network"] = network
+    (tmp_path / CHECKPOINT).write_text(json.dumps(state))
+    assert main(["evolve", "--resume", str(tmp_path)]) == 1
+    assert "damaged checkpoint: its network settings" in capsys.readouterr().err

@@ -403,3 +403,10 @@ def test_fmt_in_place_goes_on_after_a_file_it_cannot_rewrite(tmp_path, capsys, m
     assert Path(stuck).read_text() == "(seq   bfront success)\n"
     assert Path(other).read_text() == "(seq bfront success)\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["other.bt", "stuck.bt"]  # no temporary left
+
+
+def test_control_characters_in_a_usage_error_are_escaped(capsys):
+    with pytest.raises(SystemExit):
+        main(["check", "x.bt", "--x\x1b[31mZ"])
+    err = capsys.readouterr().err
+    assert "\x1b" not in err and "--x\\x1b[31mZ" in err

@@ -99,3 +99,18 @@ def test_an_atomic_write_leaves_no_temporary_and_a_failed_one_says_why(tmp_path)
     write_text_atomic(str(target), "new\n")
     assert target.read_text() == "new\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out.bt"]  # no temporary left behind
+
+
+def test_a_run_folders_results_and_logs_are_not_overwritten(tmp_path, capsys):
+    folder = run_folder(tmp_path)
+    (folder / "best.bt").write_text("(sel avoiding bfront)\n")
+    (folder / "logs").mkdir()
+    (folder / "logs" / "segment_01.npz").write_bytes(b"LOG")
+    src = tmp_path / "tree.bt"
+    src.write_text(TREE)
+    for target in (folder / "best.bt", folder / "logs" / "segment_01.npz"):
+        code, _, err = run(capsys, "reduce", str(src), "-o", str(target))
+        assert code == 2 and "is a file of a run folder; refusing to write over it" in err
+    assert (folder / "best.bt").read_text() == "(sel avoiding bfront)\n"
+    assert (folder / "logs" / "segment_01.npz").read_bytes() == b"LOG"
+    assert run(capsys, "reduce", str(src), "-o", str(folder / "mine.bt"))[0] == 0  # a new file is fine

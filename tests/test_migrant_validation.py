@@ -70,7 +70,10 @@ def test_a_good_message_passes_both_checks():
     ({"id": 10**30}, "out of range", "id = 1000000000000000000000000000000 outside"),
     ({"source_island": 10**7}, "out of range", "source_island = 10000000 outside"),
     ({"generation": -1}, "out of range", "generation = -1 outside"),
-    ({"mean": 1e300}, "out of range", "mean = 1e+300 outside [-10, 10]"),
+    ({"mean": 1e300}, "out of range", "mean = 1e+300 outside [-5, 5]"),
+    ({"mean": 5.5}, "out of range", "mean = 5.5 outside [-5, 5]"),
+    ({"id": 7}, "out of range", "id 7 is not an id of island 1"),  # a forger posing as another island
+    ({"n_evals": 10**9}, "out of range", "n_evals = 1000000000 outside [1, 1000000]"),
     ({"mean": 10**400}, "out of range", "mean = "),  # an integer beyond float range
     ({"var": -0.5}, "out of range", "var = -0.5 outside [0, 100]"),
 ])
@@ -160,8 +163,8 @@ def test_a_run_survives_bad_migrants_and_resume_checks_the_checkpoint_again(tmp_
     state = json.loads((tmp_path / CHECKPOINT).read_text())
     heard = state["islands"][1]["heard"]
     source = next(iter(heard))
-    heard[source].append(message(source_island=0, tree_text="(" * 50))
-    heard[source].append(message(source_island=0, n_evals=-2))
+    heard[source].append(message(source_island=0, id=make_id(0, 4), tree_text="(" * 50))
+    heard[source].append(message(source_island=0, id=make_id(0, 5), n_evals=-2))
     (tmp_path / CHECKPOINT).write_text(json.dumps(state))
     again = Evolution.resume(tmp_path, toy_fitness)
     assert again.islands[1].rejected == {"bad tree": 2, "out of range": 1}
@@ -195,7 +198,8 @@ def test_any_envelope_is_a_checked_migrant_or_a_counted_refusal(body):
     except MigrantRejected as e:
         assert e.reason in REJECT_REASONS
         return
-    assert 0 <= m.source_island and 1 <= m.n_evals and -10 <= m.mean <= 10 and 0 <= m.var <= 100
+    assert 0 <= m.source_island and 1 <= m.n_evals and -5 <= m.mean <= 5 and 0 <= m.var <= 100
+    assert m.id // 10**9 == m.source_island
     island.hear([m])  # never raises
     kept = sum(len(q) for q in island.heard.values())
     assert kept + sum(island.rejected.values()) == (m.source_island != 0)

@@ -234,6 +234,7 @@ def test_every_number_of_a_model_has_a_range():
     ({"robot": {"wheelbase": 0.1}}, "robot.wheelbase (0.1) must not exceed robot.diameter (0.075)"),
     ({"arena": {"half_x": 0.5, "start_left_x": -0.6}}, "arena.start_left_x (-0.6) must lie inside the arena"),
     ({"arena": {"half_y": 0.1, "frisbee_diameter": 0.3}}, "arena.frisbee_diameter (0.3) must fit inside"),
+    ({"arena": {"start_left_x": -0.99}}, "arena.start_left_x (-0.99) leaves no room for a robot"),
 ])
 def test_model_numbers_that_contradict_each_other_are_refused(model, expected):
     with pytest.raises(BtlangError, match=re.escape(expected)):

@@ -45,6 +45,10 @@ def test_a_good_log_loads(good):
      "status has shape (10,), expected (ticks, robots)"),
     (lambda tmp, good: rewritten(tmp, good, lambda a: a.update(frisbee=np.array([object()], dtype=object))),
      "not a btlang trajectory log"),
+    (lambda tmp, good: rewritten(tmp, good, lambda a: a.update(poses=a["poses"].astype(str))),
+     "poses holds <U"),
+    (lambda tmp, good: rewritten(tmp, good, lambda a: a.update(meta=np.array("[" * 100_000))),
+     "not a btlang trajectory log"),
 ])
 def test_a_damaged_log_is_a_clear_error(tmp_path, good, make, words):
     path = make(tmp_path, good)

@@ -24,7 +24,7 @@ def migrant(source: int, serial: int, generation: int = 0) -> Migrant:
 # zero, so float(text) cannot give them back; fitness values never are subnormal.
 @settings(max_examples=30, deadline=None)
 @given(tree=trees(), island=st.integers(0, 15), n=st.integers(1, 1000),
-       mean=st.floats(-10, 10, allow_subnormal=False),
+       mean=st.floats(-5, 5, allow_subnormal=False),
        var=st.floats(0, 10, allow_subnormal=False))
 def test_migrant_json_round_trip(tree, island, n, mean, var):
     m = Migrant(island, make_id(island, n), tree_text(tree), n, mean, var, n // 2)
@@ -38,7 +38,7 @@ def test_migrant_of_individual_and_nan():
     m = Migrant.of(ind, island=2, generation=7)
     assert (m.source_island, m.id, m.generation, m.n_evals) == (2, ind.id, 7, 0)
     assert parse(m.tree_text) == ind.tree
-    nan = Migrant(1, 1, "success", 1, math.nan, math.nan, 0)
+    nan = Migrant(1, make_id(1, 1), "success", 1, math.nan, math.nan, 0)
     assert json.loads(nan.to_json())["mean"] is None  # JSON has no NaN
     with pytest.raises(TransportError, match="mean must be a number, found None"):
         Migrant.from_json(nan.to_json().encode())  # and an island never takes one in

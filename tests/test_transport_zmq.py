@@ -19,6 +19,7 @@ from pathlib import Path
 import pytest
 from netutil import free_port, stop_processes
 
+from btlang.evolution.individual import make_id
 from btlang.evolution.transport import (
     HubBridge,
     InProcessHub,
@@ -44,7 +45,7 @@ def peer(island: int, incarnation: int, ports: list[int], log: str, stop: str) -
     end = time.monotonic() + TIMEOUT_S
     with open(log, "a") as out:
         while not os.path.exists(stop) and time.monotonic() < end:
-            transport.publish(Migrant(island, serial, "(success)", 1, 0.0, 0.0, incarnation))
+            transport.publish(Migrant(island, make_id(island, serial), "(success)", 1, 0.0, 0.0, incarnation))
             serial += 1
             for m in transport.receive():
                 out.write(f"{incarnation} {m.source_island} {m.generation} {m.id}\n")
@@ -150,8 +151,8 @@ def test_hub_bridge_joins_local_islands_to_a_remote_one():
                 {m.source_island for m in heard_remote} == {0, 1}
                 and all(any(m.source_island == 2 for m in h) for h in heard_local)):
             for i, t in enumerate(local):
-                t.publish(Migrant(i, i, "(success)", 1, 0.0, 0.0, generation))
-            remote.publish(Migrant(2, 2, "(failure)", 1, 0.0, 0.0, generation))
+                t.publish(Migrant(i, make_id(i, i), "(success)", 1, 0.0, 0.0, generation))
+            remote.publish(Migrant(2, make_id(2, 2), "(failure)", 1, 0.0, 0.0, generation))
             bridge.pump()
             for i, t in enumerate(local):
                 heard_local[i].extend(t.receive())
@@ -201,8 +202,8 @@ def test_with_swarm_keys_only_key_holders_are_heard(tmp_path, forger_keys):
         serial = 0
         while sum(m.source_island == 1 for m in heard) < 20:
             assert time.monotonic() < deadline, "the key holder was never heard"
-            peer.publish(Migrant(1, serial, "success", 1, 0.1, 0.0, 0))
-            forger.publish(Migrant(2, serial, "(invert success)", 1, 9.0, 0.0, 0))
+            peer.publish(Migrant(1, make_id(1, serial), "success", 1, 0.1, 0.0, 0))
+            forger.publish(Migrant(2, make_id(2, serial), "(invert success)", 1, 0.9, 0.0, 0))
             serial += 1
             time.sleep(0.01)
             heard += listener.receive()
@@ -226,6 +227,19 @@ def test_swarm_keys_are_made_once_and_bad_ones_are_clear_errors(tmp_path):
     (tmp_path / "bad" / "swarm.key_secret").write_text("not a certificate\n")
     with pytest.raises(TransportError, match="swarm.key_secret"):
         load_keys(tmp_path / "bad")
+    make_keys(tmp_path / "k2")  # a secret file holding one pair's public key and another's secret
+    mine = (tmp_path / "k" / "swarm.key_secret").read_text().splitlines()
+    theirs = (tmp_path / "k2" / "swarm.key_secret").read_text().splitlines()
+    their_secret = next(x for x in theirs if "secret-key" in x)
+    mixed = [their_secret if "secret-key" in line else line for line in mine]
+    (tmp_path / "mixed").mkdir()
+    (tmp_path / "mixed" / "swarm.key_secret").write_text("\n".join(mixed) + "\n")
+    with pytest.raises(TransportError, match="a pair mixed from two"):
+        load_keys(tmp_path / "mixed")
+    not_a_folder = tmp_path / "file"
+    not_a_folder.write_text("x")
+    with pytest.raises(TransportError, match="cannot write swarm keys"):
+        make_keys(not_a_folder)
 
 
 def test_an_open_link_is_announced_and_keys_need_a_network(tmp_path, capsys):

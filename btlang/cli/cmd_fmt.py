@@ -207,11 +207,11 @@ def format_one(path: str, args: argparse.Namespace) -> bool:
     unchanged = text == raw
     if args.check:
         if not unchanged:
-            print(f"{name}: not in canonical form")
+            print(shown(f"{name}: not in canonical form"))
     elif args.in_place:
         if not unchanged:
             write_atomically(path, text)
-            print(f"{name}: reformatted")
+            print(shown(f"{name}: reformatted"))
     else:
         sys.stdout.write(text)
     return unchanged

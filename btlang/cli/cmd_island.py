@@ -37,7 +37,7 @@ from btlang.cli.evolution_options import (
 from btlang.errors import BtlangError, UsageError
 from btlang.evolution.config import EAConfig
 from btlang.evolution.individual import Individual
-from btlang.evolution.run import damaged_checkpoint
+from btlang.evolution.run import checked_network, damaged_checkpoint
 
 CHECKPOINT = "checkpoint.json"
 CHECKPOINT_FORMAT = 1
@@ -137,7 +137,8 @@ def load_checkpoint(directory: Path) -> dict:
         raise BtlangError(f"{directory}: no island checkpoint here (expected {path})") from None
     except (OSError, ValueError) as e:
         raise BtlangError(f"{path}: unreadable checkpoint: {e}") from None
-    if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT \
+    if not isinstance(state, dict) or type(state.get("format")) is not int \
+            or state.get("format") != CHECKPOINT_FORMAT \
             or state.get("kind") != CHECKPOINT_KIND:
         raise BtlangError(f"{path}: not an island checkpoint of format {CHECKPOINT_FORMAT}")
     return state
@@ -171,12 +172,14 @@ def _open(args: argparse.Namespace):
         with damaged_checkpoint(directory / CHECKPOINT):
             config = EAConfig.from_dict(state["config"])
         config = config.with_overrides(generations=args.generations, minutes=args.minutes)
+        saved = checked_network(state.get("network"))
+        if saved is None:
+            raise BtlangError(f"{directory / CHECKPOINT}: damaged checkpoint: its network settings")
+        network = {"bind": args.bind or saved["bind"], "peers": args.peers or saved["peers"],
+                   "pace": saved["pace"] if args.pace is None else args.pace,
+                   "keys": args.keys or saved["keys"]}
+        check_addresses(network["bind"], network["peers"])
         with damaged_checkpoint(directory / CHECKPOINT):
-            saved = state["network"]
-            network = {"bind": args.bind or str(saved["bind"]),
-                       "peers": args.peers or [str(p) for p in saved["peers"]],
-                       "pace": float(saved.get("pace", DEFAULT_PACE_S)) if args.pace is None else args.pace,
-                       "keys": args.keys or saved.get("keys")}
             island = Island.from_state(state["island"], config)
         if island.index != index:
             raise BtlangError(f"{directory}: checkpoint of island {island.index}, not {index}")

@@ -122,7 +122,7 @@ def cmd_list(args: argparse.Namespace) -> int:
             finally:
                 store.close(status=None)
     if not rows:
-        print(f"no runs under {', '.join(dirs)}", file=sys.stderr)
+        print(shown(f"no runs under {', '.join(dirs)}"), file=sys.stderr)
         return 0
     print(_table(rows, ["run", "status", "started", "islands", "last gen", "best", "individuals"]))
     return 0
@@ -273,7 +273,7 @@ def cmd_export(args: argparse.Namespace) -> int:
             raise BtlangError(f"{args.output}: cannot write: {e.strerror}") from None
     finally:
         _close(stores)
-    print(f"wrote {args.output}", file=sys.stderr)
+    print(shown(f"wrote {args.output}"), file=sys.stderr)
     return 0
 
 

@@ -14,7 +14,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 
 from btlang.cli.arguments import duration, positive_float
-from btlang.errors import BtlangError, UsageError
+from btlang.errors import BtlangError, UsageError, shown
 from btlang.evolution.config import EA_PRESETS, RANKINGS, STARTS, EAConfig
 from runtime.taichi_env import ARCHES
 
@@ -171,7 +171,8 @@ def open_transport(network: dict, island: int, command: str):
     keys = load_keys(network["keys"]) if network.get("keys") else None
     transport = ZmqTransport(network["bind"], network["peers"], island, keys=keys)
     if keys is None:
-        print(f"btc {command}: warning: the link on {transport.bound_endpoint} is open: anyone who can reach "
-              "it or a peer's address can send migrants (make keys with btc keys DIR, then give --keys DIR "
-              "on every machine)", file=sys.stderr, flush=True)
+        where = shown(transport.bound_endpoint)
+        print(f"btc {command}: warning: the link on {where} is open: anyone who can reach it or a peer's "
+              "address can send migrants (make keys with btc keys DIR, then give --keys DIR on every "
+              "machine)", file=sys.stderr, flush=True)
     return transport

@@ -38,7 +38,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str):  # type: ignore[override]
         self.print_usage(sys.stderr)
-        print(f"btc: error: {message}", file=sys.stderr)
+        print(f"btc: error: {shown(message)}", file=sys.stderr)
         raise SystemExit(2)
 
 

@@ -1,7 +1,8 @@
 """Where commands write: never over their own input or a run's history, always atomically.
 
 ``guard_output`` refuses (bad usage, exit 2) an output path that is one of the command's
-inputs, an SQLite database (a run store), or one of a run folder's own files; ``btc fmt -i``
+inputs, an SQLite database (a run store), or an existing file of a run folder (its store,
+checkpoint, ``best.bt``, trajectory logs; a new file beside them is fine); ``btc fmt -i``
 is the one command that rewrites its input, on purpose. ``write_text_atomic`` writes a
 temporary file beside the target and moves it into place, so a failed write leaves the old
 file whole.
@@ -27,6 +28,10 @@ def guard_output(output: str, inputs: Iterable[str | None] = ()) -> None:
         raise UsageError(f"{output}: is part of a run folder; refusing to write over it")
     if not out.is_file():
         return
+    in_run = (out.parent / "run.sqlite").exists() or (
+        out.parent.name == "logs" and (out.parent.parent / "run.sqlite").exists())
+    if in_run:  # best.bt, best.reduced.bt, logs/segment_NN.npz: the run's results
+        raise UsageError(f"{output}: is a file of a run folder; refusing to write over it")
     for path in inputs:
         if path is not None and path != "-" and os.path.exists(path) and os.path.samefile(out, path):
             raise UsageError(f"{output}: is an input of this command; refusing to write over it")

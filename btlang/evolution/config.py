@@ -19,6 +19,9 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from btlang.config import DEFAULT_CONTROLLER
 from btlang.errors import BtlangError
 
+# Island numbers are 0..MAX_ISLAND: an id is island * 10**9 + serial and must fit in SQLite's
+# 64-bit integers, and a migrant from a higher island is refused on the wire.
+MAX_ISLAND = 10**6
 STARTS = ("random", "left", "mixed")
 RANKINGS = ("mean", "lcb")  # btlang.evolution.selection.ranked
 
@@ -103,16 +106,23 @@ class EAConfig:
     def __post_init__(self) -> None:
         self._check_types()
         checks = [
-            (self.islands >= 1, "islands must be at least 1"),
+            (1 <= self.islands <= 10_000, "islands must be in 1..10000"),
             (self.island_offset >= 0, "island_offset must be 0 or more"),
-            (self.pop >= 2, "pop must be at least 2"),
+            (self.island_offset + self.islands - 1 <= MAX_ISLAND,
+             f"island numbers (island_offset + islands - 1) must be at most {MAX_ISLAND}"),
+            (2 <= self.pop <= 100_000, "pop must be in 2..100000"),
             (0 <= self.elite <= self.pop, "elite must be between 0 and pop"),
             (self.elite >= 1, "elite must be at least 1 (the fittest is kept)"),
             (0 <= self.migrants <= self.pop, "migrants must be between 0 and pop"),
             (self.migrant_memory >= 1, "migrant_memory must be at least 1"),
-            (self.tournament >= 1, "tournament size must be at least 1"),
-            (self.init_depth >= 2, "init_depth must be at least 2"),
-            (self.robots >= 1, "robots must be at least 1"),
+            (1 <= self.tournament <= 1000, "tournament size must be in 1..1000"),
+            (2 <= self.init_depth <= 12, "init_depth must be in 2..12"),
+            (1 <= self.subtree_depth <= 12, "subtree_depth must be in 1..12"),
+            (1 <= self.size_limit <= 318, "size_limit must be in 1..318 (the simulator holds 320 nodes "
+                                          "with the two of the prefix)"),
+            (self.budget >= 1, "budget must be at least 1"),
+            (0.0 <= self.lcb_z <= 10.0, "lcb_z must be in [0, 10]"),
+            (1 <= self.robots <= 16, "robots must be in 1..16"),
             (0 <= self.seed < 2**32, "seed must be in 0..2**32-1"),
             (math.isfinite(self.seconds) and self.seconds >= 0.1,
              "seconds must be a finite number, at least one control step (0.1 s)"),

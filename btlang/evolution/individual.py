@@ -100,9 +100,15 @@ class Individual:
     def from_json(cls, data: dict) -> Individual:
         """The individual of a checkpoint entry, its statistics checked (a ValueError says what
         is wrong: counts are non-negative integers, mean and variance finite, variance >= 0)."""
-        ind = cls(int(data["id"]), tuple(int(p) for p in data["parents"]), str(data["operator"]),
-                  parse(data["tree"], "<checkpoint>"), data["n_evals"], float(data["mean"]),
-                  float(data["var"]), data.get("born"))
+        ident, parents, born = data["id"], data["parents"], data.get("born")
+        if type(ident) is not int or not 0 <= ident < 2**63:
+            raise ValueError(f"individual id {ident!r:.30}")
+        if not isinstance(parents, list) or any(type(p) is not int or not 0 <= p < 2**63 for p in parents):
+            raise ValueError(f"individual {ident}: parents {parents!r:.40}")
+        if born is not None and (type(born) is not int or born < 0):
+            raise ValueError(f"individual {ident}: born {born!r:.20}")
+        ind = cls(ident, tuple(parents), str(data["operator"]), parse(data["tree"], "<checkpoint>"),
+                  data["n_evals"], float(data["mean"]), float(data["var"]), born)
         if type(ind.n_evals) is not int or ind.n_evals < 0:
             raise ValueError(f"individual {ind.id}: n_evals {ind.n_evals!r:.20}")
         if not (math.isfinite(ind.mean) and math.isfinite(ind.var) and ind.var >= 0):

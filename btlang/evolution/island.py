@@ -32,8 +32,15 @@ from typing import Any
 import numpy as np
 
 from btlang.ast import Node
-from btlang.evolution.config import EAConfig
-from btlang.evolution.individual import Individual, lower_confidence, make_id, parse_tree_text, tree_text
+from btlang.evolution.config import MAX_ISLAND, EAConfig
+from btlang.evolution.individual import (
+    Individual,
+    island_of,
+    lower_confidence,
+    make_id,
+    parse_tree_text,
+    tree_text,
+)
 from btlang.evolution.operators import Operators, gp_operators
 from btlang.evolution.scenarios import scenario_ids
 from btlang.evolution.selection import fittest, ranked, tournament
@@ -267,22 +274,42 @@ class Island:
 
     @classmethod
     def from_state(cls, state: dict, config: EAConfig, operators: Operators | None = None) -> Island:
-        from btlang.evolution.transport import Migrant, MigrantRejected
+        """The island a checkpoint describes, every value checked (a ValueError, KeyError or
+        TypeError says what is wrong; ``run.damaged_checkpoint`` names the file)."""
+        from btlang.evolution.transport import REJECT_REASONS, Migrant, MigrantRejected
 
-        island = cls(int(state["index"]), config, operators=operators, seed=int(state["seed"]))
+        for name in ("index", "seed", "generation", "serial"):
+            value = state[name]
+            if type(value) is not int or value < 0:
+                raise ValueError(f"island {name} {value!r:.30}")
+        if state["index"] > MAX_ISLAND:
+            raise ValueError(f"island index {state['index']} above {MAX_ISLAND}")
+        island = cls(state["index"], config, operators=operators, seed=state["seed"])
         island.rng.bit_generator.state = state["rng"]
-        island.generation = int(state["generation"])
-        island.serial = int(state["serial"])
+        island.generation = state["generation"]
+        island.serial = state["serial"]
         island.population = [Individual.from_json(d) for d in state["population"]]
         for ind in island.population:  # a checkpoint is a file: its trees are checked as migrants are
             problems = check_tree(ind.tree, config.size_limit)
             if problems:
                 raise ValueError(f"individual {ind.id}: {problems[0]}")
+        ids = [ind.id for ind in island.population]
+        if len(set(ids)) != len(ids):
+            raise ValueError(f"island {island.index}: an id twice in the population")
+        first = make_id(island.index, 0)
+        foreign = [i for i in ids if island_of(i) != island.index or i - first >= island.serial]
+        if foreign:
+            raise ValueError(f"island {island.index}: id {foreign[0]} is not one this island has given "
+                             f"(serial {island.serial})")
         if island.population and len(island.population) != config.pop:
             raise ValueError(f"island {island.index}: {len(island.population)} individuals, "
                              f"for pop {config.pop}")
         island._previous_ids = {int(i) for i in state["previous_ids"]}
-        island.rejected.update({str(k): int(v) for k, v in state.get("rejected", {}).items()})
+        rejected = state.get("rejected", {})
+        if not isinstance(rejected, dict) or any(k not in REJECT_REASONS or type(v) is not int or v < 0
+                                                 for k, v in rejected.items()):
+            raise ValueError(f"island {island.index}: rejected counts {rejected!r:.60}")
+        island.rejected.update(rejected)
         heard: list[Migrant] = []  # checked again, as on arrival: a checkpoint is a file
         for items in state["heard"].values():
             for x in items:

@@ -25,6 +25,7 @@ A generation that a crash interrupted is redone and re-recorded (the store repla
 from __future__ import annotations
 
 import json
+import math
 import os
 import time
 from collections.abc import Callable, Iterator
@@ -180,7 +181,8 @@ class Evolution:
             raise BtlangError(f"{out_dir}: no checkpoint here (expected {path}){hint}") from None
         except (OSError, ValueError) as e:
             raise BtlangError(f"{path}: unreadable checkpoint: {e}") from None
-        if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
+        if not isinstance(state, dict) or type(state.get("format")) is not int \
+                or state.get("format") != CHECKPOINT_FORMAT:
             found = state.get("format") if isinstance(state, dict) else type(state).__name__
             raise BtlangError(f"{path}: checkpoint format {found}, expected {CHECKPOINT_FORMAT}")
         allowed = {"generations", "minutes"}
@@ -200,6 +202,10 @@ class Evolution:
             generation = state["generation"]
             if type(generation) is not int or generation < 0 or len(islands) != config.islands:
                 raise ValueError(f"generation {generation}, {len(islands)} islands for {config.islands}")
+            numbers = [isl.index for isl in islands]
+            if numbers != list(range(config.island_offset, config.island_offset + config.islands)):
+                raise ValueError(f"islands numbered {numbers[:5]}, expected {config.island_offset}.."
+                                 f"{config.island_offset + config.islands - 1}")
         evaluate = evaluate or _default_evaluator(config)
         real = _real_swarm(config, store)
         if real is not None:
@@ -342,7 +348,26 @@ def saved_network(out_dir) -> dict | None:
     except (OSError, ValueError):
         return None  # Evolution.resume reports an unreadable checkpoint
     network = state.get("network") if isinstance(state, dict) else None
-    return network if isinstance(network, dict) else None
+    if network is None:
+        return None
+    checked = checked_network(network)
+    if checked is None:
+        raise BtlangError(f"{Path(out_dir) / CHECKPOINT}: damaged checkpoint: its network settings "
+                          f"{json.dumps(network)[:80]}")
+    return checked
+
+
+def checked_network(network: object) -> dict | None:
+    """Saved network settings with their types checked (``bind`` and ``keys`` text, ``peers`` a
+    list of text, ``pace`` a finite number >= 0), or None if they are not such settings."""
+    if not isinstance(network, dict):
+        return None
+    bind, peers, keys, pace = network.get("bind"), network.get("peers", []), network.get("keys"), \
+        network.get("pace", 0.0)
+    ok = (isinstance(bind, str) and isinstance(peers, list) and all(isinstance(p, str) for p in peers)
+          and (keys is None or isinstance(keys, str)) and type(pace) in (int, float) and math.isfinite(pace)
+          and pace >= 0)
+    return {"bind": bind, "peers": list(peers), "pace": float(pace), "keys": keys} if ok else None
 
 
 def _default_evaluator(config: EAConfig) -> Evaluate:

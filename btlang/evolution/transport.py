@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any, Protocol
 
 from btlang.errors import BtlangError
+from btlang.evolution.config import MAX_ISLAND
 
 MESSAGE_KIND = "btlang.migrant"
 MESSAGE_VERSION = 1
@@ -36,11 +37,11 @@ ZMQ_RECONNECT_IVL_MAX_MS = 2000  # back-off ceiling for a peer that stays away
 
 # What a migrant message may hold (checked on arrival, before anything touches a population).
 MAX_MESSAGE_BYTES = 32 * 1024  # a 256-node tree prints in about 4 KB
-MAX_ISLAND = 10**6  # island numbers 0..MAX_ISLAND (ids are island * 10**9 + serial, within int64)
-MAX_ABS_FITNESS = 10.0  # |f_evo| stays below 3: f_raw about 1 at most, penalty 1, derating <= 1
+MAX_ABS_FITNESS = 5.0  # |f_evo| stays below 3: f_raw about 1.5 at most, penalty 1, |derating| <= 1
 MAX_VARIANCE = 100.0
-MAX_EVALUATIONS = 10**9
-MAX_SOURCES = 1024  # distinct source islands an island keeps migrants from
+MAX_EVALUATIONS = 10**6  # an elite member is evaluated once or a few times a generation
+MAX_SOURCES = 256  # distinct source islands an island keeps migrants from (8 each: memory bounded)
+MAX_RECEIVE = 4 * 1000  # messages read per receive(): a flooding peer cannot keep an island reading
 REJECT_REASONS = ("too large", "malformed", "out of range", "bad tree", "not canonical", "too many sources")
 
 
@@ -132,9 +133,14 @@ class Migrant:
             tree = body["tree_text"]
             if type(tree) is not str:
                 raise _malformed(f"tree_text must be a string, found {_short(tree)}")
+            source = _integer(body, "source_island", 0, MAX_ISLAND)
+            ident = _integer(body, "id", 0, 2**63 - 1)
+            if ident // 10**9 != source:  # btlang.evolution.individual.make_id: island * 10**9 + serial
+                raise MigrantRejected("out of range", f"malformed migrant message: id {ident} is not an id "
+                                                      f"of island {source}")
             return cls(
-                source_island=_integer(body, "source_island", 0, MAX_ISLAND),
-                id=_integer(body, "id", 0, 2**63 - 1),
+                source_island=source,
+                id=ident,
                 tree_text=tree,
                 n_evals=_integer(body, "n_evals", 1, MAX_EVALUATIONS),
                 mean=_real(body, "mean", -MAX_ABS_FITNESS, MAX_ABS_FITNESS),
@@ -308,9 +314,12 @@ def make_keys(directory: str | os.PathLike[str]) -> Path:
     secret = folder / f"{KEY_NAME}.key_secret"
     if secret.exists() or (folder / f"{KEY_NAME}.key").exists():
         raise TransportError(f"{folder}: already holds swarm keys; refusing to replace them")
-    folder.mkdir(parents=True, exist_ok=True)
-    zmq.auth.create_certificates(str(folder), KEY_NAME)
-    os.chmod(secret, 0o600)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        zmq.auth.create_certificates(str(folder), KEY_NAME)
+        os.chmod(secret, 0o600)
+    except OSError as e:
+        raise TransportError(f"{folder}: cannot write swarm keys: {e.strerror or e}") from None
     return secret
 
 
@@ -328,6 +337,12 @@ def load_keys(directory: str | os.PathLike[str]) -> SwarmKeys:
         raise TransportError(f"{secret}: unreadable swarm keys: {e}") from None
     if not public or not private or len(public) != 40 or len(private) != 40:
         raise TransportError(f"{secret}: not a CURVE key pair (expected 40-character Z85 keys)")
+    try:
+        matches = zmq.curve_public(private) == public
+    except (ValueError, zmq.ZMQError):
+        matches = False
+    if not matches:
+        raise TransportError(f"{secret}: its public key is not the secret key's (a pair mixed from two)")
     return SwarmKeys(public, private)
 
 
@@ -410,7 +425,7 @@ class ZmqTransport:
 
     def receive(self) -> list[Migrant]:
         out: list[Migrant] = []
-        while True:
+        for _ in range(MAX_RECEIVE):  # the rest waits for the next call (ZeroMQ queues it)
             try:
                 data = self.sub.recv(flags=self._zmq.NOBLOCK)
             except self._zmq.Again:
@@ -423,6 +438,7 @@ class ZmqTransport:
                 continue
             if migrant.source_island != self.island and not echo:
                 out.append(migrant)
+        return out
 
     def close(self) -> None:
         for sock in (getattr(self, "pub", None), getattr(self, "sub", None)):
