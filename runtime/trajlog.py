@@ -38,6 +38,8 @@ SHAPES = {"poses": ("T1", "R", 3), "frisbee": ("T1", 2), "vblue": ("T", "R", 2),
           "wheels": ("T", "R", 2), "status": ("T", "R"), "acting": ("T", "R"), "relocated": ("T",)}
 
 
+MAX_UNPACKED_BYTES = 2**31  # a 60-s log of 16 robots unpacks to under 2 MB
+
 # Each array's numpy dtype kind: floats, booleans, integers.
 KINDS = {name: "f" for name in SHAPES} | {"blue": "b", "relocated": "b", "status": "iu", "acting": "iu"}
 
@@ -101,6 +103,10 @@ class TrajectoryLog:
             with open(path, "rb") as f:
                 if f.read(4) != b"PK\x03\x04":
                     raise bad("not an .npz archive")
+            with zipfile.ZipFile(path) as archive:  # a small file must not unpack into all memory
+                unpacked = sum(info.file_size for info in archive.infolist())
+            if unpacked > MAX_UNPACKED_BYTES:
+                raise bad(f"it would unpack to {unpacked} bytes, more than {MAX_UNPACKED_BYTES}")
             with np.load(path, allow_pickle=False) as data:
                 missing = [name for name in ARRAYS if name not in data]
                 if missing:

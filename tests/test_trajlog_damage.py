@@ -61,3 +61,11 @@ def test_every_array_has_a_shape_to_be_checked_against():
     from runtime.trajlog import SHAPES
 
     assert set(SHAPES) == set(ARRAYS)
+
+
+def test_a_log_that_would_unpack_into_too_much_memory_is_refused(tmp_path, good, monkeypatch):
+    from runtime import trajlog
+
+    monkeypatch.setattr(trajlog, "MAX_UNPACKED_BYTES", 1000)  # the good log unpacks to more than that
+    with pytest.raises(BtlangError, match="it would unpack to"):
+        TrajectoryLog.load(str(good))

@@ -225,6 +225,7 @@ def test_swarm_keys_are_made_once_and_bad_ones_are_clear_errors(tmp_path):
         load_keys(tmp_path / "missing")
     (tmp_path / "bad").mkdir()
     (tmp_path / "bad" / "swarm.key_secret").write_text("not a certificate\n")
+    (tmp_path / "bad" / "swarm.key_secret").chmod(0o600)
     with pytest.raises(TransportError, match="swarm.key_secret"):
         load_keys(tmp_path / "bad")
     make_keys(tmp_path / "k2")  # a secret file holding one pair's public key and another's secret
@@ -234,8 +235,12 @@ def test_swarm_keys_are_made_once_and_bad_ones_are_clear_errors(tmp_path):
     mixed = [their_secret if "secret-key" in line else line for line in mine]
     (tmp_path / "mixed").mkdir()
     (tmp_path / "mixed" / "swarm.key_secret").write_text("\n".join(mixed) + "\n")
+    (tmp_path / "mixed" / "swarm.key_secret").chmod(0o600)
     with pytest.raises(TransportError, match="a pair mixed from two"):
         load_keys(tmp_path / "mixed")
+    (tmp_path / "k" / "swarm.key_secret").chmod(0o644)  # copied without its permissions
+    with pytest.raises(TransportError, match="readable by others; chmod 600"):
+        load_keys(tmp_path / "k")
     not_a_folder = tmp_path / "file"
     not_a_folder.write_text("x")
     with pytest.raises(TransportError, match="cannot write swarm keys"):

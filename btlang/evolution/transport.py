@@ -331,6 +331,8 @@ def load_keys(directory: str | os.PathLike[str]) -> SwarmKeys:
     if not secret.is_file():
         raise TransportError(f"{directory}: no swarm keys here (expected {secret}; make them with "
                              f"btc keys {directory})")
+    if os.name == "posix" and secret.stat().st_mode & 0o077:
+        raise TransportError(f"{secret}: the secret key is readable by others; chmod 600 {secret}")
     try:
         public, private = zmq.auth.load_certificate(str(secret))
     except (OSError, ValueError, UnicodeDecodeError) as e:
