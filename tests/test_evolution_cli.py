@@ -75,7 +75,7 @@ def test_bad_settings_are_clear_errors(tmp_path, capsys):
     """A bad flag value is bad usage (exit 2); a bad file is bad input (exit 1); nothing is
     written either way."""
     assert evolve("--pop", "1", "--out", str(tmp_path / "x")) == 2
-    assert "pop must be at least 2" in capsys.readouterr().err and not (tmp_path / "x").exists()
+    assert "pop must be in 2..100000" in capsys.readouterr().err and not (tmp_path / "x").exists()
     assert evolve("--profile", "moon", "--out", str(tmp_path / "y")) == 2
     assert "unknown physics profile" in capsys.readouterr().err and not (tmp_path / "y").exists()
     model = tmp_path / "model.json"

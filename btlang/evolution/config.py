@@ -34,7 +34,11 @@ EA_PRESETS: dict[str, dict] = {
     # Every non-elite slot is refilled each generation (the paper keeps 75% of them unchanged),
     # and 40% of the new individuals are mutants of a tournament winner (the paper: half
     # crossovers, half random trees; here 50% crossovers, 40% mutants, 10% random trees).
-    "default": {"p_replace": 1.0, "p_mutant": 0.4},
+    # Evaluations start from random or left starts, half each, and the population is ranked by
+    # the 95% lower bound (one lucky evaluation no longer tops an island): together they raised
+    # the README job's fresh champions on five seeds from 0.190 to 0.247 (random starts) and
+    # from 0.063 to 0.187 (left starts).
+    "default": {"p_replace": 1.0, "p_mutant": 0.4, "start": "mixed", "rank": "lcb"},
 }
 
 
