@@ -85,3 +85,8 @@ def test_a_run_length_that_is_not_a_finite_number_of_steps_is_bad_usage(command,
         main([command, *files, "--seconds", seconds])
     assert usage.value.code == 2
     assert f"btc: error: argument --seconds: {words}" in capsys.readouterr().err
+
+
+def test_compile_bad_sizes_are_bad_usage(capsys):
+    assert main(["compile", str(EXAMPLES / "pusher.bt"), "--robots", "20"]) == 2
+    assert "--robots must be 1..16" in capsys.readouterr().err

@@ -14,7 +14,7 @@ import sys
 
 from btlang.cli.cmd_check import load_program
 from btlang.cli.outputs import guard_output, write_text_atomic
-from btlang.errors import BtlangError
+from btlang.errors import UsageError
 from runtime.config import PROFILES, SimConfig, load_model
 
 
@@ -50,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
         guard_output(args.output, [args.file, args.model])
     tree = load_program(args.file).root
     if not 1 <= args.robots <= 16 or args.sims < 1:
-        raise BtlangError("--robots must be 1..16 and --sims at least 1")
+        raise UsageError("--robots must be 1..16 and --sims at least 1")
     model = load_model(args.model) if args.model else None
     config = SimConfig(robots=args.robots, profile=args.profile).with_model(model)
     src = source_for(tree, config, args.sims, args.file, args.model)
