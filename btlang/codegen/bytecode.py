@@ -239,15 +239,15 @@ def _encode(tree: Node, max_nodes: int, max_mem: int):
         row[0] = plan.opcode
         kids = node.children
         if kids:
-            first = i + 1
-            at = first
+            at = i + 1  # preorder: a child follows its elder siblings' whole subtrees
+            row[2] = at
             placed = []
             for c in kids:
-                placed.append((c, at))
                 code[at][1] = i
+                placed.append((c, at))
                 at += node_count(c)
-                code[placed[-1][1]][3] = at if len(placed) < len(kids) else -1
-            row[2] = first
+            for (_, elder), (_, younger) in zip(placed, placed[1:], strict=False):
+                code[elder][3] = younger  # the last child keeps -1
             stack.extend(reversed(placed))
         if plan.memory:
             slot[i] = n_mem

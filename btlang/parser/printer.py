@@ -64,12 +64,7 @@ def _join(node: Node, args: list) -> str:
     children, the parameters themselves)."""
     parts = [node.op]
     for a, original in zip(args, node.args, strict=True):
-        if isinstance(original, Node):
-            parts.append(a)
-        elif isinstance(a, str):
-            parts.append(a)
-        else:
-            parts.append(format_number(a))
+        parts.append(a if isinstance(original, Node) or isinstance(a, str) else format_number(a))
     if node.key is not None:
         parts.append(f":key {node.key}")
     if len(parts) == 1:
