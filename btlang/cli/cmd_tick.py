@@ -27,6 +27,7 @@ import sys
 import numpy as np
 
 from btlang.cli.cmd_check import load_program
+from btlang.codegen.module import blue_table
 from btlang.errors import BtlangError, UsageError
 from btlang.f32math import REG_LIMIT, cos_sin_deg
 from btlang.interpreter import FlatNode, Interpreter, Sensors, TickResult, flatten
@@ -68,12 +69,10 @@ def derived_vprox(prox: tuple[np.float32, ...], model: RobotModel) -> tuple[np.f
 
 
 def derived_vblue(blue: tuple[bool, bool, bool], model: RobotModel) -> tuple[np.float32, np.float32]:
-    """Unit vector toward the mean centre angle of the thirds that see blue."""
-    third = model.camera_fov / 3.0
-    centres = [a for a, seen in zip((third, 0.0, -third), blue, strict=True) if seen]
-    if not centres:
-        return f32(0.0), f32(0.0)
-    return cos_sin_deg(sum(centres) / len(centres))
+    """vblue as the simulator derives it from the lit camera thirds (left, centre, right)."""
+    xs, ys = blue_table(model.camera_third_centres)
+    bits = sum(1 << i for i, seen in enumerate(blue) if seen)
+    return f32(xs[bits]), f32(ys[bits])
 
 
 def sensors_from_json(d: object, index: int | None = None, model: RobotModel | None = None) -> Sensors:

@@ -22,6 +22,7 @@ from pathlib import Path
 from types import ModuleType
 
 from btlang import f32math as fm
+from btlang.files import atomic_write
 
 TEMPLATE = Path(__file__).with_name("simulation_template.py")
 CONST_BEGIN = "# ==== BEGIN CONSTANTS"
@@ -42,8 +43,10 @@ def _f32(x: float) -> float:
     return float(fm.f32(x))
 
 
-def _blue_table(centres: tuple[float, float, float]) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """vblue per set of lit thirds (bits: 1 left, 2 centre, 4 right): unit vector at the mean centre angle."""
+def blue_table(centres: tuple[float, float, float]) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """vblue per set of lit thirds (bits: 1 left, 2 centre, 4 right): unit vector at the mean centre angle.
+
+    The camera's one rule for vblue: the simulator's table, and `btc tick` when it derives vblue."""
     xs, ys = [0.0], [0.0]
     for bits in range(1, 8):
         lit = [centres[b] for b in range(3) if bits & (1 << b)]
@@ -70,7 +73,7 @@ def constants(config, max_sims: int, max_trees: int, count_ticks: bool = False) 
     rob, arena, phys, ctl, lim = config.robot, config.arena, config.physics, config.controller, config.limits
     cos_sin = [fm.cos_sin_deg(a) for a in rob.ir_angles]
     third = math.radians(rob.camera_fov) / 3
-    bx, by = _blue_table(rob.camera_third_centres)
+    bx, by = blue_table(rob.camera_third_centres)
     return {
         "MAX_SIMS": max_sims,
         "N_ROBOTS": config.robots,
@@ -146,9 +149,7 @@ def load_generated(src: str, prefix: str = "bt_sim") -> ModuleType:
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"{name}.py"
     if not _holds(path, src):
-        tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(src, encoding="utf-8")
-        os.replace(tmp, path)
+        atomic_write(path, src)
     spec = importlib.util.spec_from_file_location(name, path)
     assert spec is not None
     mod = importlib.util.module_from_spec(spec)
