@@ -2,7 +2,7 @@
 
 One pass normalises the tree bottom-up: children first, then the first rule
 whose pattern and guard match the node, then the result again. The laws that
-drop whole subtrees (``TOP_DOWN``) are also tried before a node's children, so
+drop whole subtrees (``Rule.top_down``) are also tried before a node's children, so
 dead code is never normalised. Equal subtrees are normalised once per set of
 whole-tree facts (trees are values). Whole-tree facts (registers
 written, registers live) are computed at the start of each pass; rewrites never
@@ -23,9 +23,6 @@ from btlang.reducer.patterns import match
 from btlang.reducer.rules import Rule, RuleIndex, rules_by_head
 
 DEFAULT_STEP_LIMIT = 10_000
-# Whole-node laws also tried before a node's children are normalised (pre-order).
-TOP_DOWN = frozenset(("fold-constant", "write-to-dead-register", "seq-cut-after-nonsuccess",
-                      "seqm-cut-after-nonsuccess", "sel-cut-after-nonfailure", "selm-cut-after-nonfailure"))
 
 
 @dataclass
@@ -56,8 +53,8 @@ class _Pass:
         self.limit = limit
         self.memo = memo  # normal forms under these facts
         self.by_head, self.anywhere = index
-        first_any = tuple(r for r in self.anywhere if r.name in TOP_DOWN)
-        self.first = {op: tuple(r for r in rules if r.name in TOP_DOWN) + first_any
+        first_any = tuple(r for r in self.anywhere if r.top_down)
+        self.first = {op: tuple(r for r in rules if r.top_down) + first_any
                       for op, rules in self.by_head.items()}
         self.first_any = first_any
 

@@ -44,6 +44,11 @@ class Rule:
     law: str = ""
     # A cheap necessary condition on the node, checked before matching (speed only).
     pre: Callable[[Node], bool] | None = None
+    # Also tried before the node's children are normalised (the law drops whole subtrees, so dead
+    # code is never normalised first); every rule is tried after them.
+    top_down: bool = False
+    # A law about a composite's arity (no child, one child): the other laws' tests tidy with these.
+    shape: bool = False
     pattern: object = field(default=None, compare=False)
     replacement: object = field(default=None, compare=False)
     min_args: int = field(default=0, compare=False)
@@ -220,9 +225,9 @@ def _composite_rules() -> list[Rule]:
         pass_status = an.S if c == "seq" else an.F  # the status that lets the composite go on
         for k in (c, c + "m"):
             out += [
-                Rule(f"{k}-empty", f"({k})", unit,
+                Rule(f"{k}-empty", f"({k})", unit, shape=True,
                      law=f"a {k} left without children returns {unit}"),
-                Rule(f"{k}-single", f"({k} ?x)", "?x",
+                Rule(f"{k}-single", f"({k} ?x)", "?x", shape=True,
                      law=f"a {k} with one child ticks it and returns its status (a memory "
                          "composite can only resume at that child)"),
                 Rule(f"{k}-drop-{unit}", f"({k} ?xs... {unit} ?ys...)", f"({k} ?xs... ?ys...)",
@@ -230,7 +235,7 @@ def _composite_rules() -> list[Rule]:
                          "so it is never a resume point"),
                 Rule(f"{k}-cut-after-{'nonsuccess' if c == 'seq' else 'nonfailure'}",
                      f"({k} ?xs... ?x ?y ?ys...)", f"({k} ?xs... ?x)",
-                     guard=_not_status("x", pass_status), pre=_stops_early(pass_status),
+                     guard=_not_status("x", pass_status), pre=_stops_early(pass_status), top_down=True,
                      law=f"a child that never returns {'S' if c == 'seq' else 'F'} ends every tick "
                          f"of the {k} that reaches it, so later children are never ticked (a memory "
                          "composite only resumes at a child it ticked)"),
@@ -338,7 +343,7 @@ RULES: tuple[Rule, ...] = tuple(
              law="X := X + 0*0 = X up to zero signs; the value is already saturated and the other "
                  "component is untouched"),
         # -- effects (whole-tree context) ---------------------------------------------
-        Rule("write-to-dead-register", "?x", "success", guard=_dead_target,
+        Rule("write-to-dead-register", "?x", "success", guard=_dead_target, top_down=True,
              law="an action writing a register, or a component of one, whose value never reaches the "
                  "motor law or a query (through any chain of actions, component by component) has no "
                  "observable effect, and always succeeds"),
@@ -352,7 +357,7 @@ RULES: tuple[Rule, ...] = tuple(
                  "sees the same readings: it fails without writing, like failure (not for selm, "
                  "which may resume past it)"),
         # -- status algebra: constant folding ----------------------------------------------
-        Rule("fold-constant", "?x", _fold, guard=_foldable,
+        Rule("fold-constant", "?x", _fold, guard=_foldable, top_down=True,
              law="a subtree without writes whose status is always the same is that constant: its "
                  "memory is private and its random draws shift nobody else's numbers"),
         *_composite_rules(),
@@ -383,6 +388,6 @@ def rule_named(name: str) -> Rule:
     raise KeyError(name)
 
 
-SHAPE_RULES = tuple(r for r in RULES if r.name.endswith(("-empty", "-single")))
+SHAPE_RULES = tuple(r for r in RULES if r.shape)
 
 __all__ = ["RULES", "SHAPE_RULES", "Rule", "Var", "rule_named", "rules_by_head"]
