@@ -34,6 +34,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import simulator as throughput  # noqa: E402  (benchmarks/simulator.py)
 
+from btlang.files import atomic_write  # noqa: E402
 from runtime.taichi_env import arch_usable  # noqa: E402
 
 PUSHER = str(ROOT / "examples" / "pusher.bt")
@@ -112,10 +113,7 @@ def main() -> int:
         "rows": rows,
     }
     os.makedirs(os.path.dirname(out) or ".", exist_ok=True)
-    tmp = f"{out}.{os.getpid()}.tmp"
-    with open(tmp, "w") as f:
-        json.dump(summary, f, indent=2)
-    os.replace(tmp, out)
+    atomic_write(out, json.dumps(summary, indent=2))
     print(f"wrote {out}")
     return 0 if checks["batch_independent"] and checks["deterministic"] else 1
 

@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from btlang.ast import with_prefix
+from btlang.files import atomic_write
 from btlang.interpreter import Sensors
 from btlang.reducer import reduce_tree
 from btlang.reducer.equiv import compare_trees, simulator_logger, tick_difference
@@ -154,9 +155,7 @@ def main(argv: list[str] | None = None) -> int:
     print_table(results)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_suffix(".tmp")
-    tmp.write_text(json.dumps(results, indent=2) + "\n")
-    os.replace(tmp, out)
+    atomic_write(out, json.dumps(results, indent=2) + "\n")
     print(f"wrote {out}")
     bad = any(m["interpreter_mismatches"] or m.get("equiv", {}).get("failures")
               for m in results["populations"].values())

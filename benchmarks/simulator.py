@@ -25,6 +25,7 @@ import sys
 import tempfile
 import time
 
+from btlang.files import atomic_write
 from runtime.taichi_env import arch_usable
 
 ROBOTS = 9
@@ -144,10 +145,7 @@ def main() -> int:
         )
     print(f"one generation (256 individuals x 60 s x 9 robots): {gen['wall_s']:.3f} s wall")
     os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
-    tmp = f"{args.out}.{os.getpid()}.tmp"
-    with open(tmp, "w") as f:
-        json.dump(summary, f, indent=2)
-    os.replace(tmp, args.out)
+    atomic_write(args.out, json.dumps(summary, indent=2))
     print(f"wrote {args.out} at {time.strftime('%Y-%m-%d %H:%M:%S')}")
     return 0
 

@@ -8,13 +8,13 @@ behaviour metrics. Plain numpy arrays, saved as one ``.npz`` file
 from __future__ import annotations
 
 import json
-import os
 import zipfile
 from dataclasses import dataclass, field, fields
 
 import numpy as np
 
 from btlang.errors import BtlangError
+from btlang.files import atomic_file
 
 ARRAYS = (
     "poses",
@@ -88,9 +88,8 @@ class TrajectoryLog:
         """Write ``path`` (.npz) atomically."""
         arrays = {name: getattr(self, name) for name in ARRAYS}
         arrays["meta"] = np.array(json.dumps(self.meta))
-        tmp = f"{path}.{os.getpid()}.tmp.npz"
-        np.savez_compressed(tmp, **arrays)
-        os.replace(tmp, path)
+        with atomic_file(path, binary=True) as f:
+            np.savez_compressed(f, **arrays)
 
     @staticmethod
     def load(path: str) -> TrajectoryLog:

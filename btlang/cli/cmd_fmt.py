@@ -20,11 +20,11 @@ import argparse
 import os
 import re
 import sys
-import tempfile
 from dataclasses import dataclass, field
 
 from btlang.cli.cmd_check import STDIN, display_name, read_source
 from btlang.errors import BtlangError, ParseError, UsageError, shown
+from btlang.files import atomic_write
 from btlang.parser import decode, parse_program
 from btlang.parser.parser import normalise_newlines
 from btlang.parser.printer import WIDTH, program_forms
@@ -146,26 +146,10 @@ def canonical_text(source: str, filename: str, width: int, keep_defines: bool) -
 def write_atomically(path: str, text: str) -> None:
     """Replace ``path`` by ``text`` in one step (a temporary file, then ``os.replace``).
     A symbolic link is followed: the file it points to is replaced."""
-    shown_path = path
-    path = os.path.realpath(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    tmp = None
     try:
-        mode = os.stat(path).st_mode & 0o7777
-        fd, tmp = tempfile.mkstemp(dir=folder, prefix=".btc-fmt-", suffix=".tmp")
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, mode)
-        os.replace(tmp, path)
-    except BaseException as e:
-        if tmp is not None and os.path.exists(tmp):
-            os.unlink(tmp)
-        if isinstance(e, OSError):  # one file that cannot be written: the others still are
-            raise BtlangError(f"{shown_path}: error: cannot rewrite file: {e.strerror} "
-                              "(file left unchanged)") from None
-        raise
+        atomic_write(os.path.realpath(path), text)
+    except OSError as e:  # one file that cannot be written: the others still are
+        raise BtlangError(f"{path}: error: cannot rewrite file: {e.strerror} (file left unchanged)") from None
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

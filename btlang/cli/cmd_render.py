@@ -14,6 +14,7 @@ import numpy as np
 
 from btlang.cli.outputs import guard_output
 from btlang.errors import BtlangError
+from btlang.files import atomic_file
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -84,10 +85,11 @@ def render(log, path: str, dpi: int = 120) -> None:
         f"{log.robots} robots, {log.ticks} ticks, sum dx = {log.meta.get('sum_dx', float('nan')):.3f} m"
     )
     ax.legend(loc="upper right", fontsize=7, markerscale=4)
-    tmp = f"{path}.{os.getpid()}.tmp.png"
-    fig.savefig(tmp, dpi=dpi)
-    plt.close(fig)
-    os.replace(tmp, path)
+    try:
+        with atomic_file(path, binary=True) as f:
+            fig.savefig(f, dpi=dpi, format="png")
+    finally:
+        plt.close(fig)
 
 
 def run(args: argparse.Namespace) -> int:

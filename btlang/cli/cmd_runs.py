@@ -11,15 +11,15 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import os
 import sys
 from collections.abc import Iterator
 from pathlib import Path
-from typing import TextIO
+from typing import IO
 
 from btlang.cli.outputs import guard_output
 from btlang.errors import BtlangError, UsageError, shown
 from btlang.evolution.store import DB_NAME, RunStore, StoreError, find_runs
+from btlang.files import atomic_file
 
 DEFAULT_RUNS_DIR = "runs"
 
@@ -247,7 +247,7 @@ def _export_rows(store: RunStore, table: str) -> Iterator[dict]:
             yield r
 
 
-def _write_csv(stores: list[RunStore], table: str, out: TextIO) -> None:
+def _write_csv(stores: list[RunStore], table: str, out: IO[str]) -> None:
     writer = csv.DictWriter(out, fieldnames=EXPORT_TABLES[table], extrasaction="ignore", lineterminator="\n")
     writer.writeheader()
     for store in stores:
@@ -262,14 +262,10 @@ def cmd_export(args: argparse.Namespace) -> int:
         if args.output is None:
             _write_csv(stores, args.table, sys.stdout)
             return 0
-        out = Path(args.output)
-        tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
         try:
-            with open(tmp, "w", encoding="utf-8", newline="") as f:
+            with atomic_file(args.output, newline="") as f:
                 _write_csv(stores, args.table, f)
-            os.replace(tmp, out)
         except OSError as e:
-            tmp.unlink(missing_ok=True)
             raise BtlangError(f"{args.output}: cannot write: {e.strerror}") from None
     finally:
         _close(stores)

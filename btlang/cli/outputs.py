@@ -11,11 +11,11 @@ file whole.
 from __future__ import annotations
 
 import os
-import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 
 from btlang.errors import BtlangError, UsageError
+from btlang.files import atomic_write
 
 SQLITE_HEADER = b"SQLite format 3\x00"
 RUN_FILES = ("run.sqlite", "run.sqlite-wal", "run.sqlite-shm", "checkpoint.json")  # docs/store.md
@@ -46,15 +46,7 @@ def guard_output(output: str, inputs: Iterable[str | None] = ()) -> None:
 
 def write_text_atomic(path: str, text: str) -> None:
     """``text`` into ``path`` through a temporary file in the same folder and ``os.replace``."""
-    folder = os.path.dirname(os.path.abspath(path))
-    tmp = None
     try:
-        fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=Path(path).suffix, dir=folder)
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.chmod(tmp, 0o644)  # mkstemp makes it private; the target is an ordinary file
-        os.replace(tmp, path)
+        atomic_write(path, text)
     except OSError as e:
-        if tmp is not None and os.path.exists(tmp):
-            os.unlink(tmp)
         raise BtlangError(f"{path}: cannot write: {e.strerror}") from None

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -43,6 +42,7 @@ from btlang.evolution.operators import Operators
 from btlang.evolution.realswarm import RealSwarm, Segment, segment_starts
 from btlang.evolution.selection import overall_fittest
 from btlang.evolution.transport import Transport
+from btlang.files import atomic_write
 
 CHECKPOINT = "checkpoint.json"
 CHECKPOINT_FORMAT = 1
@@ -107,12 +107,7 @@ class GenerationSummary:
 
 
 def write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "w", encoding="utf-8") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    atomic_write(path, text)
 
 
 class Evolution:
