@@ -212,9 +212,6 @@ def assign_keys(tree: Node, unique: bool = False) -> Node:
     return walk(tree)
 
 
-PREFIX_OP = "sel"
-
-
 def with_prefix(evolved: Node) -> Node:
     """The fixed prefix every evolved tree runs under: ``(sel avoiding EVOLVED)``."""
     return Node("sel", (Node("avoiding"), evolved))

@@ -51,6 +51,7 @@ from btlang.cli.evolution_options import (
 from btlang.errors import BtlangError, UsageError
 from btlang.evolution.config import EAConfig
 from btlang.evolution.individual import Individual
+from btlang.reducer import reduce_tree
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -216,17 +217,7 @@ def write_results(evo, out: Path, fresh=None) -> tuple[Individual, Path, Path, s
     best_path, reduced_path = out / "best.bt", out / "best.reduced.bt"
     write_atomic(best_path, header("best") + tree_text_pretty(full) + "\n")
     how = "reduced by btlang.reducer"
-    try:
-        from btlang import reducer
-
-        reduce_fn = getattr(reducer, "reduce_tree", None) or getattr(reducer, "reduce", None)
-    except ImportError:
-        reduce_fn = None
-    if reduce_fn is None:
-        reduced, how = full, "copied (no reducer available)"
-    else:
-        result = reduce_fn(full)
-        reduced = getattr(result, "tree", result)
+    reduced = reduce_tree(full).tree
     write_atomic(reduced_path, header(f"reduction ({how})") + tree_text_pretty(reduced) + "\n")
     return best, best_path, reduced_path, how
 

@@ -14,6 +14,7 @@ import importlib
 import os
 import sys
 
+from btlang import __version__
 from btlang.errors import BtlangError, UsageError, shown
 
 # name -> (module, one-line help). Order is the order of `btc --help`.
@@ -44,16 +45,11 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> tuple[argparse.ArgumentParser, dict[str, object]]:
     parser = _Parser(prog="btc", description="btlang: behaviour trees for swarm robots")
-    parser.add_argument("--version", action="version", version="btc 0.1.0")
+    parser.add_argument("--version", action="version", version=f"btc {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     modules: dict[str, object] = {}
     for name, (modname, help_) in COMMANDS.items():
-        try:
-            mod = importlib.import_module(modname)
-        except ModuleNotFoundError as e:
-            if e.name != modname:
-                raise
-            continue  # not built yet
+        mod = importlib.import_module(modname)
         p = sub.add_parser(name, help=help_, description=help_)
         mod.add_arguments(p)  # type: ignore[attr-defined]
         modules[name] = mod
