@@ -38,7 +38,8 @@ from btlang.ast import with_prefix
 from btlang.files import atomic_write
 from btlang.interpreter import Sensors
 from btlang.reducer import reduce_tree
-from btlang.reducer.equiv import compare_trees, simulator_logger, tick_difference
+from btlang.reducer.equiv import compare_trees, tick_difference
+from runtime.api import trajectory_logger
 
 RESULTS = Path(__file__).resolve().parent / "results" / "reducer.json"
 PAPER = {"nodes_before": 134, "nodes_after": 9}
@@ -118,7 +119,7 @@ def confirm(trees: list, reduced: list, sample: int | None, rng: np.random.Gener
     changed = [i for i, (t, r) in enumerate(zip(trees, reduced, strict=True)) if t != r]
     if sample is not None and sample < len(changed):
         changed = sorted(rng.choice(changed, size=sample, replace=False).tolist())
-    log = simulator_logger()
+    log = trajectory_logger()
     t0 = time.perf_counter()
     failures = []
     for i in changed:

@@ -83,10 +83,12 @@ class Node:
     def with_args(self, args: tuple) -> Node:
         return Node(self.op, tuple(args), self.key)
 
-    def __repr__(self) -> str:  # compact, for test failures
-        from btlang.parser.printer import to_text
-
-        return f"Node<{to_text(self)}>"
+    def __repr__(self) -> str:  # compact, for test failures (the canonical text is the printer's)
+        parts = [self.op, *(repr(a) if isinstance(a, Node) else str(a)
+                            for a in self.args)]
+        if self.key is not None:
+            parts.append(f":key {self.key}")
+        return f"({' '.join(parts)})" if len(parts) > 1 else self.op
 
 
 @dataclass(frozen=True, slots=True)
@@ -223,3 +225,25 @@ def strip_prefix(tree: Node) -> Node | None:
         second = tree.args[1]
         return second if isinstance(second, Node) else None
     return None
+
+
+@dataclass(frozen=True)
+class FlatNode:
+    index: int
+    node: Node
+    children: tuple[int, ...]
+
+
+def flatten(tree: Node) -> tuple[FlatNode, ...]:
+    """The tree in preorder, each entry naming its children by preorder index."""
+    out: list[FlatNode | None] = []
+
+    def walk(n: Node) -> int:
+        i = len(out)
+        out.append(None)
+        kids = tuple(walk(c) for c in n.children)
+        out[i] = FlatNode(i, n, kids)
+        return i
+
+    walk(tree)
+    return tuple(x for x in out if x is not None)

@@ -6,7 +6,7 @@ memory of ``seqm``/``selm``/``repeat`` kept across ticks. Arithmetic is numpy
 float32, operation for operation as in the Taichi backends
 (``btlang.codegen``), so the three interpreters can be compared bit for bit.
 
-The tree is first flattened to preorder (``FlatTree``); memory is indexed by a
+The tree is first flattened to preorder (``btlang.ast.flatten``); memory is indexed by a
 node's preorder position, never by node identity (equal subtrees are equal
 values).
 """
@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from btlang import f32math as fm
-from btlang.ast import Node
+from btlang.ast import Node, flatten
 from btlang.config import DEFAULT_CONTROLLER, ControllerConfig
 from btlang.nodes import FAILURE, REGISTERS, RUNNING, SUCCESS, split_component
 from btlang.rng import NODE_CHANNEL_BASE, rand01
@@ -75,28 +75,6 @@ class TickResult:
     right: np.float32
     regs: dict[str, Vec]
     acting: int  # preorder index of the last node that wrote vgoal this tick, or -1
-
-
-@dataclass(frozen=True)
-class FlatNode:
-    index: int
-    node: Node
-    children: tuple[int, ...]
-
-
-def flatten(tree: Node) -> tuple[FlatNode, ...]:
-    """The tree in preorder, each entry naming its children by preorder index."""
-    out: list[FlatNode | None] = []
-
-    def walk(n: Node) -> int:
-        i = len(out)
-        out.append(None)
-        kids = tuple(walk(c) for c in n.children)
-        out[i] = FlatNode(i, n, kids)
-        return i
-
-    walk(tree)
-    return tuple(x for x in out if x is not None)
 
 
 def motor_law(goal: Vec, cfg: ControllerConfig = DEFAULT_CONTROLLER) -> tuple[np.float32, np.float32]:

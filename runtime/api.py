@@ -9,6 +9,8 @@ model-file dict (``runtime.config.load_model``) applied with ``SimConfig.with_mo
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from btlang.ast import Node
@@ -64,6 +66,20 @@ def simulate(
         return parts[0]
     return EvalResult(np.concatenate([p.sum_dx for p in parts]), np.concatenate([p.f_raw for p in parts]),
                       parts[0].seconds)
+
+
+def trajectory_logger(
+    robots: int = 9, seconds: float = 60.0, profile: str = "fast", backend: str = "bytecode",
+    model: dict | None = None,
+) -> Callable[[Node, int], TrajectoryLog]:
+    """``log(tree, seed)``: one logged simulation per call, for ``btlang.reducer.equiv``'s checks
+    (``model``: a model file's overrides, from ``runtime.config.load_model``)."""
+
+    def log(tree: Node, seed: int) -> TrajectoryLog:
+        return log_trajectory(tree, robots=robots, seconds=seconds, seed=seed, profile=profile,
+                              backend=backend, model=model)
+
+    return log
 
 
 def log_trajectory(

@@ -31,6 +31,7 @@ from runtime.fitness import raw_fitness
 from runtime.scenario import initial_poses
 from runtime.taichi_env import ensure_init
 from runtime.trajlog import TrajectoryLog
+from runtime.world import world_source
 
 BACKENDS = ("bytecode", "specialised")
 # Mesa's software Vulkan driver ends a shader after this many loop iterations over all its loops
@@ -50,8 +51,7 @@ def _get_module(config: SimConfig, max_sims: int, max_trees: int, count_ticks: b
     key = (config.compile_key(), max_sims, max_trees, count_ticks, controller)
     mod = _MODULES.get(key)
     if mod is None:
-        consts = module.constants(config, max_sims, max_trees, count_ticks)
-        mod = module.load_generated(module.build_source(consts, controller))
+        mod = module.load_generated(world_source(config, max_sims, max_trees, controller, count_ticks))
         mod.init_tables()  # type: ignore[attr-defined]
         _MODULES[key] = mod
     return mod

@@ -34,7 +34,7 @@ from btlang.parser import parse, to_text
 from btlang.testing import trees
 
 f32 = np.float32
-TEMPLATE = Path(__file__).parent.parent / "btlang" / "codegen" / "simulation_template.py"
+TEMPLATE = Path(__file__).parent.parent / "runtime" / "world_template.py"
 LIMIT = f32(1e6)
 finite32 = st.floats(-2e6, 2e6, allow_nan=False, allow_infinity=False, width=32)
 small32 = st.floats(-50, 50, allow_nan=False, allow_infinity=False, width=32)
@@ -187,15 +187,22 @@ def test_bytecode_encodes_components_as_register_and_component_bits():
     assert list(arg[0]) == [1, 7, 6, 0]
 
 
-def test_simulation_template_register_constants_match_the_table():
-    text = TEMPLATE.read_text()
-    found = re.finditer(r"^(N_WREG|N_SENS|VZERO|VFWD) = (\d+)", text, re.M)
-    consts = {m.group(1): int(m.group(2)) for m in found}
+def test_world_module_register_constants_come_from_the_table():
+    """The template reads registers by index: writable ones first, then sensors, then vzero and vfwd
+    (``read_reg``); the generated CONSTANTS give it the node table's indices, never copies."""
+    from runtime.config import SimConfig
+    from runtime.world import constants
+
+    consts = constants(SimConfig(), 4, 4)
     writable = [r for r in REGISTERS.values() if r.writable]
-    assert consts["N_WREG"] == len(writable) == 2
-    assert consts["N_SENS"] == len(SENSOR_REGISTERS)
-    assert consts["VZERO"] == REGISTERS["vzero"].index
+    assert [r.index for r in writable] == list(range(consts["N_WREG"]))
+    assert [REGISTERS[n].index for n in SENSOR_REGISTERS] == list(
+        range(consts["N_WREG"], consts["N_WREG"] + consts["N_SENS"]))
+    assert consts["VZERO"] == REGISTERS["vzero"].index == consts["N_WREG"] + consts["N_SENS"]
     assert consts["VFWD"] == REGISTERS["vfwd"].index
+    text = TEMPLATE.read_text()
+    fixed = text[text.index("# ==== END CONSTANTS"):]
+    assert not re.search(r"^(N_WREG|N_SENS|VZERO|VFWD|SUCCESS|FAILURE|RUNNING|N_IR) =", fixed, re.M)
     read_reg = text[text.index("def read_reg"): text.index("def write_reg")]
     assert "idx == VFWD" in read_reg and "vec2(1.0, 0.0)" in read_reg
 

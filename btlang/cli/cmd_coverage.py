@@ -12,11 +12,10 @@ import argparse
 
 import numpy as np
 
-from btlang.ast import Node, node_count, with_prefix
+from btlang.ast import Node, flatten, node_count, with_prefix
 from btlang.cli.arguments import duration
 from btlang.cli.cmd_reduce import read_tree
 from btlang.errors import BtlangError, UsageError
-from btlang.interpreter import flatten
 from btlang.parser import to_text
 from btlang.reducer import reduce_tree
 

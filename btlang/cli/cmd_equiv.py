@@ -39,10 +39,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _logger(args: argparse.Namespace) -> equiv.Logger:
+    from runtime.api import trajectory_logger
     from runtime.config import load_model
 
     model = load_model(args.model) if args.model else None
-    return equiv.simulator_logger(args.robots, args.seconds, args.profile, args.backend, model=model)
+    return trajectory_logger(args.robots, args.seconds, args.profile, args.backend, model=model)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -13,9 +13,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from btlang.ast import Node
+from btlang.ast import Node, flatten
 from btlang.cli.cmd_check import load_program
-from btlang.interpreter import flatten
 from btlang.nodes import ACTION, COMPOSITE, CONSTANT, DECORATOR, QUERY
 from btlang.parser import format_number
 

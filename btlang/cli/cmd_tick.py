@@ -26,13 +26,14 @@ import sys
 
 import numpy as np
 
+from btlang.ast import FlatNode, flatten
 from btlang.cli.cmd_check import load_program
-from btlang.codegen.module import blue_table
 from btlang.errors import BtlangError, UsageError
 from btlang.f32math import REG_LIMIT, cos_sin_deg
-from btlang.interpreter import FlatNode, Interpreter, Sensors, TickResult, flatten
+from btlang.interpreter import Interpreter, Sensors, TickResult
 from btlang.nodes import STATUS_NAMES, WRITABLE
 from runtime.config import RobotModel
+from runtime.world import blue_table
 
 f32 = np.float32
 VECTOR_KEYS = ("vblue", "vup", "vattr", "vprox")

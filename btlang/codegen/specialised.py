@@ -11,9 +11,8 @@ on the tree index with flat ``if`` blocks.
 from __future__ import annotations
 
 from btlang import f32math as fm
-from btlang.ast import Node
+from btlang.ast import Node, flatten
 from btlang.errors import BtlangError
-from btlang.interpreter import flatten
 from btlang.nodes import REGISTERS, split_component
 
 ARGS = "s, r, seed, tick"

@@ -7,8 +7,8 @@ divergence. Values compare exactly, except that +0 equals -0 (no observer in
 btlang can tell them apart) and NaN equals NaN.
 
 The comparison works on any object with the log's arrays as attributes, so it
-is tested on logs built by hand; ``log_trees`` runs the simulator through
-``runtime.api.log_trajectory``.
+is tested on logs built by hand; a ``Logger`` (``runtime.api.trajectory_logger``)
+runs the simulator.
 """
 
 from __future__ import annotations
@@ -120,22 +120,6 @@ def group_equivalent(trees: Sequence[Node], seeds: Sequence[int], log: Logger,
         else:
             groups.append([i])
     return groups
-
-
-def simulator_logger(robots: int = DEFAULT_ROBOTS, seconds: float = DEFAULT_SECONDS,
-                     profile: str = "fast", backend: str = "bytecode", model: dict | None = None) -> Logger:
-    """``log(tree, seed)`` through ``runtime.api.log_trajectory`` (``model``: a model file's
-    overrides, from ``runtime.config.load_model``)."""
-    try:
-        from runtime.api import log_trajectory  # type: ignore[import-not-found]
-    except ImportError as e:
-        raise BtlangError(f"the simulator is not available (runtime.api: {e})") from None
-
-    def log(tree: Node, seed: int) -> object:
-        return log_trajectory(tree, robots=robots, seconds=seconds, seed=seed, profile=profile,
-                              backend=backend, model=model)
-
-    return log
 
 
 # -- single-robot check with the reference interpreter ---------------------------------

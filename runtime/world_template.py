@@ -1,10 +1,11 @@
 """Batched swarm simulation in Taichi: the template every generated simulator module is built from.
 
-Runtime stage. ``btlang.codegen.module`` copies this file, replaces the CONSTANTS
+Runtime stage. ``runtime.world.world_source`` copies this file, replaces the CONSTANTS
 block with the numbers of one ``runtime.config.SimConfig`` and the CONTROLLER
 block with a tree controller (the bytecode interpreter generated from the node
-table, or specialised code for given trees), writes the result to the cache
-folder and imports it (Taichi kernels must come from real source files).
+table, or specialised code for given trees: ``btlang.codegen``); ``btlang.codegen.module``
+writes the result to the cache folder and imports it (Taichi kernels must come from
+real source files).
 
 One parallel iteration owns one simulation: nine (N_ROBOTS) differential-drive
 discs and a frisbee in a walled arena. Each 100 ms control step: sense (8 IR
@@ -35,7 +36,7 @@ from btlang.codegen.taichi_lib import (  # noqa: F401  (some names are used by g
     sat,
 )
 
-# ==== BEGIN CONSTANTS (replaced by btlang.codegen.module) ====
+# ==== BEGIN CONSTANTS (replaced by runtime.world) ====
 MAX_SIMS = 4
 N_ROBOTS = 9
 MAX_TREES = 4
@@ -80,22 +81,22 @@ RANDOM_RANGES = ((0.67, 1.5), (0.5, 2.0), (0.5, 1.5))  # scale factors of MU_DIS
 N_SPOTS = 2
 SPOTS = ((0.0, 0.0), (0.1, 0.0))  # relocation candidates, nearest the centre first (host fills `spots`)
 PLACE_GAP = 0.01
-# ==== END CONSTANTS ====
-
-PI = 3.14159265358979
-SUCCESS = 0
+SUCCESS = 0  # statuses, registers and IR count: from the node table and the robot model
 FAILURE = 1
 RUNNING = 2
-CH_WHEEL = 1  # left from the hash, right from pcg(hash)
-CH_COMPASS = 3
-CH_IR = 8  # +k for sensor k
-CH_RAB = 32  # neighbour j: pcg(hash + j)
-CH_DOMAIN = 40  # +k for domain parameter k (robot and tick slots 0)
 N_IR = 8
 N_WREG = 2  # vgoal, vscr
 N_SENS = 4  # vblue, vup, vattr, vprox
 VZERO = 6  # register index of vzero = (0, 0); indices >= VZERO are constant registers
 VFWD = 7  # register index of vfwd = (1, 0)
+# ==== END CONSTANTS ====
+
+PI = 3.14159265358979
+CH_WHEEL = 1  # left from the hash, right from pcg(hash)
+CH_COMPASS = 3
+CH_IR = 8  # +k for sensor k
+CH_RAB = 32  # neighbour j: pcg(hash + j)
+CH_DOMAIN = 40  # +k for domain parameter k (robot and tick slots 0)
 
 vec2 = ti.types.vector(2, ti.f32)
 vec3 = ti.types.vector(3, ti.f32)
@@ -191,7 +192,7 @@ def motor_law(gx, gy):
     return vec2(left, right)
 
 
-# ==== BEGIN CONTROLLER (replaced by btlang.codegen.module) ====
+# ==== BEGIN CONTROLLER (replaced by runtime.world) ====
 @ti.func
 def tick_tree(s, r, tid, seed, tick):
     """Tick robot r's tree once; return its status (this stand-in always fails)."""
