@@ -163,14 +163,14 @@ class Interpreter:
         op = n.op
         mem = self._state.memory
         if op == "seq" or op == "sel":
-            stop = FAILURE if op == "seq" else SUCCESS
+            stop, done = n.kind.stop_and_done
             for c in fn.children:
                 s = self._tick(c)
                 if s == stop or s == RUNNING:
                     return s
-            return SUCCESS if op == "seq" else FAILURE
+            return done
         if op == "seqm" or op == "selm":
-            stop = FAILURE if op == "seqm" else SUCCESS
+            stop, done = n.kind.stop_and_done
             start = mem.get(i, 0)
             for j in range(start, len(fn.children)):
                 s = self._tick(fn.children[j])
@@ -181,7 +181,7 @@ class Interpreter:
                     mem[i] = 0
                     return s
             mem[i] = 0
-            return SUCCESS if op == "seqm" else FAILURE
+            return done
         if op == "invert":
             s = self._tick(fn.children[0])
             return {SUCCESS: FAILURE, FAILURE: SUCCESS}.get(s, s)
@@ -272,10 +272,3 @@ class Interpreter:
         if op == "running":
             return RUNNING
         raise ValueError(f"reference interpreter has no semantics for node {op!r}")
-
-
-# The node kinds this backend implements (checked against the node table in tests).
-IMPLEMENTED = frozenset(
-    "seq sel seqm selm invert successd failured repeat movcv movv mulas rotav addv maddc "
-    "ifanglt iflenlt ifprob prob bfront bleft bright avoiding success failure running".split()
-)

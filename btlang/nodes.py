@@ -29,6 +29,7 @@ SUCCESS = 0
 FAILURE = 1
 RUNNING = 2
 STATUS_NAMES = {SUCCESS: "S", FAILURE: "F", RUNNING: "R"}
+STATUS_WORDS = {SUCCESS: "SUCCESS", FAILURE: "FAILURE", RUNNING: "RUNNING"}  # their names in generated code
 
 COMPOSITE = "composite"
 DECORATOR = "decorator"
@@ -67,6 +68,9 @@ class NodeKind:
     opcode: int
     stochastic: bool = False  # carries a randomness key (spec section 2)
     memory: bool = False  # keeps per-robot memory across ticks
+    stops_on: int | None = None  # composites: the child status that ends the tick early (seq F, sel S)
+    reads_target: bool = False  # a write action that reads the register it writes (mulas)
+    fixed_writes: tuple[str, ...] = ()  # registers written without a W argument (avoiding: vgoal)
 
     @property
     def n_children_min(self) -> int:
@@ -90,14 +94,28 @@ class NodeKind:
         """Writes a register (all of it, ``W``, or one component, ``X``)."""
         return "W" in self.signature or "X" in self.signature
 
+    @property
+    def stop_and_done(self) -> tuple[int, int]:
+        """Composites: (the child status that ends the tick early, the status returned when every
+        child let it go on): seq (F, S), sel (S, F)."""
+        if self.stops_on is None:
+            raise ValueError(f"{self.name} is not a composite")
+        return self.stops_on, (SUCCESS if self.stops_on == FAILURE else FAILURE)
 
-_ROWS: list[tuple[str, str, str, str, dict[str, bool]]] = [
-    ("seq", "C C+", COMPOSITE, "ticks children left to right; returns the first F or R, else S", {}),
-    ("sel", "C C+", COMPOSITE, "ticks children left to right; returns the first S or R, else F", {}),
+    def read_positions(self) -> tuple[int, ...]:
+        """Argument positions this node reads registers or components from (kinds V and S)."""
+        return tuple(i for i, k in enumerate(self.params) if k in ("V", "S"))
+
+
+_ROWS: list[tuple[str, str, str, str, dict[str, object]]] = [
+    ("seq", "C C+", COMPOSITE, "ticks children left to right; returns the first F or R, else S",
+     {"stops_on": FAILURE}),
+    ("sel", "C C+", COMPOSITE, "ticks children left to right; returns the first S or R, else F",
+     {"stops_on": SUCCESS}),
     ("seqm", "C C+", COMPOSITE, "sequence with memory: resumes at the child that returned R",
-     {"memory": True}),
+     {"memory": True, "stops_on": FAILURE}),
     ("selm", "C C+", COMPOSITE, "selector with memory: resumes at the child that returned R",
-     {"memory": True}),
+     {"memory": True, "stops_on": SUCCESS}),
     ("invert", "C", DECORATOR, "S becomes F, F becomes S, R stays R", {}),
     ("successd", "C", DECORATOR, "F becomes S; S and R pass", {}),
     ("failured", "C", DECORATOR, "S becomes F; F and R pass", {}),
@@ -105,7 +123,7 @@ _ROWS: list[tuple[str, str, str, str, dict[str, bool]]] = [
      {"memory": True}),
     ("movcv", "W K A", ACTION, "W := K*(cos A, sin A); S", {}),
     ("movv", "W V", ACTION, "W := V; S", {}),
-    ("mulas", "W V K", ACTION, "W := W + K*V; S", {}),
+    ("mulas", "W V K", ACTION, "W := W + K*V; S", {"reads_target": True}),
     ("rotav", "W V A", ACTION, "W := rot(A)*V; S", {}),
     ("addv", "W V V", ACTION, "W := V1 + V2; S", {}),
     ("maddc", "X S S K", ACTION, "X := S1 + K*S2 (one component; the other is untouched); S", {}),
@@ -116,7 +134,8 @@ _ROWS: list[tuple[str, str, str, str, dict[str, bool]]] = [
     ("bfront", "", QUERY, "S if vblue is non-zero and points straight ahead, else F", {}),
     ("bleft", "", QUERY, "S if the left camera third sees blue, else F", {}),
     ("bright", "", QUERY, "S if the right camera third sees blue, else F", {}),
-    ("avoiding", "", ACTION, "if an IR reading exceeds the threshold: vgoal := -vprox and R; else F", {}),
+    ("avoiding", "", ACTION, "if an IR reading exceeds the threshold: vgoal := -vprox and R; else F",
+     {"fixed_writes": ("vgoal",)}),
     ("success", "", CONSTANT, "always S", {}),
     ("failure", "", CONSTANT, "always F", {}),
     ("running", "", CONSTANT, "always R", {}),
@@ -130,7 +149,7 @@ for _i, (_name, _sig, _group, _doc, _flags) in enumerate(_ROWS):
         group=_group,
         doc=_doc,
         opcode=_i,
-        **_flags,
+        **_flags,  # type: ignore[arg-type]
     )
 NODES_BY_OPCODE: tuple[NodeKind, ...] = tuple(NODES.values())
 

@@ -9,10 +9,11 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 
+from btlang.ast import Node, assign_keys
 from btlang.config import DEFAULT_CONTROLLER
-from btlang.interpreter import IMPLEMENTED, Interpreter, Sensors, TickResult
+from btlang.interpreter import Interpreter, Sensors, TickResult
 from btlang.nodes import FAILURE, NODES, RUNNING, SUCCESS
-from btlang.parser import parse
+from btlang.parser import parse, to_text
 from btlang.rng import NODE_CHANNEL_BASE, rand01
 from btlang.testing import sensor_histories, trees
 
@@ -33,8 +34,14 @@ def tick(text: str, sensors: Sensors | None = None, ticks: int = 1, seed: int = 
     return result
 
 
-def test_every_node_kind_is_implemented():
-    assert IMPLEMENTED == set(NODES)
+def test_every_node_kind_in_the_table_ticks():
+    """The interpreter raises for a kind it has no semantics for: tick one of each, with every
+    argument kind filled and success children, for several ticks (memory nodes resume)."""
+    vals = {"W": "vgoal", "V": "vblue", "X": "vgoal.y", "S": "vblue.x", "K": 1.0, "A": 30.0, "P": 0.5, "N": 2}
+    for kind in NODES.values():
+        args = (*(vals[a] for a in kind.params), *(Node("success") for _ in range(kind.n_children_min)))
+        tree = assign_keys(Node(kind.name, args))
+        assert tick(to_text(tree), ticks=3).status in (SUCCESS, FAILURE, RUNNING), kind.name
 
 
 def test_movcv_writes_a_polar_constant():

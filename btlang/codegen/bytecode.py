@@ -40,7 +40,7 @@ import numpy as np
 from btlang import f32math as fm
 from btlang.ast import Node, node_count
 from btlang.errors import BtlangError
-from btlang.nodes import COMPONENT_KINDS, NODES, REGISTERS, split_component
+from btlang.nodes import COMPONENT_KINDS, NODES, REGISTERS, STATUS_WORDS, split_component
 
 # ---- per-kind Taichi snippets ---------------------------------------------------------------
 # Names in scope: s, r (sim, robot), tid, seed, tick, node, st (status), a = arg[tid, node] (W, V1, V2,
@@ -97,7 +97,14 @@ DOWN: dict[str, str] = {
 }
 
 
-def _memory_up(stop: str, done: str) -> str:
+def _go_on(op: str) -> str:
+    """A composite without memory: on to the next child while they return its completing status."""
+    go_on = STATUS_WORDS[NODES[op].stop_and_done[1]]
+    return f"if st == {go_on} and nxt >= 0:\n    node = nxt\n    down = 1"
+
+
+def _memory_up(op: str) -> str:
+    stop, done = (STATUS_WORDS[s] for s in NODES[op].stop_and_done)
     return (
         "m = slot[tid, p]\n"
         "if st == RUNNING:\n    mem[s, r, m] = child\n"
@@ -109,10 +116,10 @@ def _memory_up(stop: str, done: str) -> str:
 
 # Names in scope: child (the finished node), p (its parent, now `node`), nxt (child's next sibling), st.
 UP: dict[str, str] = {
-    "seq": "if st == SUCCESS and nxt >= 0:\n    node = nxt\n    down = 1",
-    "sel": "if st == FAILURE and nxt >= 0:\n    node = nxt\n    down = 1",
-    "seqm": _memory_up("FAILURE", "SUCCESS"),
-    "selm": _memory_up("SUCCESS", "FAILURE"),
+    "seq": _go_on("seq"),
+    "sel": _go_on("sel"),
+    "seqm": _memory_up("seqm"),
+    "selm": _memory_up("selm"),
     "invert": "if st == SUCCESS:\n    st = FAILURE\nelif st == FAILURE:\n    st = SUCCESS",
     "successd": "if st == FAILURE:\n    st = SUCCESS",
     "failured": "if st == SUCCESS:\n    st = FAILURE",

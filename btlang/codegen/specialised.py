@@ -13,7 +13,7 @@ from __future__ import annotations
 from btlang import f32math as fm
 from btlang.ast import Node, flatten
 from btlang.errors import BtlangError
-from btlang.nodes import REGISTERS, split_component
+from btlang.nodes import NODES, REGISTERS, STATUS_WORDS, split_component
 
 ARGS = "s, r, seed, tick"
 
@@ -120,14 +120,13 @@ def _leaf(op: str, a: tuple, idx: int, key: int) -> list[str]:
 def _inner(op: str, a: tuple, kids: list[str], slot: int) -> list[str]:
     call = [f"{k}({ARGS})" for k in kids]
     if op in ("seq", "sel"):
-        go_on = "SUCCESS" if op == "seq" else "FAILURE"
+        go_on = STATUS_WORDS[NODES[op].stop_and_done[1]]
         lines = [f"st = {call[0]}"]
         for c in call[1:]:
             lines += [f"if st == {go_on}:", f"    st = {c}"]
         return lines
     if op in ("seqm", "selm"):
-        stop = "FAILURE" if op == "seqm" else "SUCCESS"
-        done = "SUCCESS" if op == "seqm" else "FAILURE"
+        stop, done = (STATUS_WORDS[s] for s in NODES[op].stop_and_done)
         lines = [f"start = mem[s, r, {slot}]", "go = 1"]
         for j, c in enumerate(call):
             lines += [

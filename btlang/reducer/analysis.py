@@ -26,7 +26,7 @@ from functools import lru_cache
 import numpy as np
 
 from btlang.ast import Node, iter_preorder
-from btlang.nodes import FAILURE, RUNNING, SUCCESS, components_of
+from btlang.nodes import FAILURE, NODES, QUERY, RUNNING, SUCCESS, components_of
 
 S, F, R = SUCCESS, FAILURE, RUNNING
 f32 = np.float32
@@ -34,13 +34,15 @@ F32_TINY = 2.0**-126  # the smallest normal float32
 ALL = frozenset((S, F, R))
 CACHE_SIZE = 1 << 16
 
-# Actions that write their first argument: W := f(reads), or one component X := f(reads).
-WRITE_ACTIONS = frozenset(("movcv", "movv", "mulas", "rotav", "addv", "maddc"))
-COMPONENT_ACTIONS = frozenset(("maddc",))  # write one component X from components S
-QUERIES_READING = frozenset(("ifanglt", "iflenlt", "ifprob"))
-MEMORY_NODES = frozenset(("seqm", "selm", "repeat"))
-_STOP = {"seq": F, "seqm": F, "sel": S, "selm": S}  # the status that ends a composite early
-_DONE = {"seq": S, "seqm": S, "sel": F, "selm": F}  # the status when every child passed
+# From the node table: actions that write their first argument (W := f(reads), or one component
+# X := f(reads)), those that write one component, queries that read a register, memory nodes, and
+# the status that ends each composite early / that it returns when every child let it go on.
+WRITE_ACTIONS = frozenset(k.name for k in NODES.values() if k.writes)
+COMPONENT_ACTIONS = frozenset(k.name for k in NODES.values() if "X" in k.signature)
+QUERIES_READING = frozenset(k.name for k in NODES.values() if k.group == QUERY and k.read_positions())
+MEMORY_NODES = frozenset(k.name for k in NODES.values() if k.memory)
+_STOP = {k.name: k.stop_and_done[0] for k in NODES.values() if k.stops_on is not None}
+_DONE = {k.name: k.stop_and_done[1] for k in NODES.values() if k.stops_on is not None}
 
 
 def register_of(name: str) -> str:
@@ -54,28 +56,17 @@ def target(n: Node) -> str:
 
 
 def action_reads(n: Node) -> tuple[str, ...]:
-    """Registers a write action reads (for ``mulas`` its own target too)."""
-    a = n.args
-    if n.op == "maddc":
-        return (register_of(a[1]), register_of(a[2]))
-    if n.op == "movv":
-        return (a[1],)
-    if n.op == "mulas":
-        return (a[0], a[1])
-    if n.op == "rotav":
-        return (a[1],)
-    if n.op == "addv":
-        return (a[1], a[2])
-    return ()
+    """Registers a write action reads: its V and S arguments (for ``mulas`` its own target too)."""
+    kind = n.kind
+    regs = tuple(register_of(n.args[i]) for i in kind.read_positions())
+    return (target(n), *regs) if kind.reads_target else regs
 
 
 def node_writes(n: Node) -> frozenset[str]:
     """Registers this node itself (not its children) may write."""
     if n.op in WRITE_ACTIONS:
         return frozenset((target(n),))
-    if n.op == "avoiding":
-        return frozenset(("vgoal",))
-    return frozenset()
+    return frozenset(n.kind.fixed_writes)
 
 
 def node_reads(n: Node) -> frozenset[str]:
@@ -83,7 +74,7 @@ def node_reads(n: Node) -> frozenset[str]:
     if n.op in WRITE_ACTIONS:
         return frozenset(action_reads(n))
     if n.op in QUERIES_READING:
-        return frozenset((n.args[0],))
+        return frozenset(register_of(n.args[i]) for i in n.kind.read_positions())
     return frozenset()
 
 
@@ -98,7 +89,7 @@ def component_sources(n: Node) -> frozenset[str]:
     """Components whose values a write action's result depends on (for a whole-vector
     action every component of every register it reads: an over-approximation)."""
     if n.op in COMPONENT_ACTIONS:
-        return frozenset((n.args[1], n.args[2]))
+        return frozenset(n.args[i] for i in n.kind.read_positions())
     return frozenset(c for r in action_reads(n) for c in components_of(r))
 
 
@@ -243,9 +234,10 @@ def overwrites_first(n: Node, comp: str) -> bool:
     not including ``comp``: a whole-vector action (not ``mulas``) writing its register
     without reading that register, or a ``maddc`` writing ``comp`` from other components."""
     if n.op in COMPONENT_ACTIONS:
-        return n.args[0] == comp and comp not in (n.args[1], n.args[2])
+        return n.args[0] == comp and comp not in component_sources(n)
     reg = register_of(comp)
-    return n.op in WRITE_ACTIONS and n.op != "mulas" and n.args[0] == reg and reg not in action_reads(n)
+    return (n.op in WRITE_ACTIONS and not n.kind.reads_target and n.args[0] == reg
+            and reg not in action_reads(n))
 
 
 @dataclass(frozen=True)

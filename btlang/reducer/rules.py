@@ -26,7 +26,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 from btlang.ast import Node, iter_preorder
-from btlang.nodes import WRITABLE, ZERO_COMPONENTS, components_of, split_component
+from btlang.nodes import NODES, WRITABLE, ZERO_COMPONENTS, components_of, split_component
 from btlang.reducer import analysis as an
 from btlang.reducer.patterns import Bindings, NodePat, Var, build, parse_pattern
 
@@ -158,7 +158,7 @@ def _has_adjacent_twins(n: Node) -> bool:
 def _has_overwrite_after_write(n: Node) -> bool:
     seen_write = False
     for c in n.args:
-        if seen_write and c.op in an.WRITE_ACTIONS and c.op != "mulas":
+        if seen_write and c.op in an.WRITE_ACTIONS and not c.kind.reads_target:
             return True
         seen_write = seen_write or c.op in an.WRITE_ACTIONS
     return False
@@ -222,7 +222,7 @@ def _not_canonical_zero(b: Bindings, f: an.TreeFacts) -> bool:
 def _composite_rules() -> list[Rule]:
     out: list[Rule] = []
     for c, unit in (("seq", "success"), ("sel", "failure")):
-        pass_status = an.S if c == "seq" else an.F  # the status that lets the composite go on
+        pass_status = NODES[c].stop_and_done[1]  # the status that lets the composite go on
         for k in (c, c + "m"):
             out += [
                 Rule(f"{k}-empty", f"({k})", unit, shape=True,
