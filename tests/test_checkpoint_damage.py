@@ -102,3 +102,28 @@ def test_damaged_network_settings_are_a_clear_error(tmp_path, capsys, network):
     (tmp_path / CHECKPOINT).write_text(json.dumps(state))
     assert main(["evolve", "--resume", str(tmp_path)]) == 1
     assert "damaged checkpoint: its network settings" in capsys.readouterr().err
+
+
+def test_a_checkpoint_of_the_former_btc_island_resumes_as_one_island(tmp_path):
+    """``btc island`` checkpoints written before it ran as an Evolution of one island
+    ({"kind": "island", "config", "network", "island"}) resume, and go on as that island would."""
+    cfg = EAConfig(islands=1, island_offset=3, pop=8, elite=2, migrants=1, generations=4, real_swarm=False,
+                   seed=4)
+    evo = Evolution.new(cfg, toy_fitness, out_dir=tmp_path / "now")
+    evo.run(should_stop=lambda: evo.generation >= 2)
+    state = json.loads((tmp_path / "now" / CHECKPOINT).read_text())
+    network = {"bind": "tcp://*:5701", "peers": ["hostb:5701"], "pace": 0.0, "keys": None}
+    old = {"format": 1, "kind": "island", "network": network, "island": state["islands"][0],
+           "config": dict(state["config"], islands=2, island_offset=0)}  # then: islands = peers + 1
+    (tmp_path / "old").mkdir()
+    (tmp_path / "old" / CHECKPOINT).write_text(json.dumps(old))
+    resumed = Evolution.resume(tmp_path / "old", toy_fitness)
+    assert resumed.generation == 2 and [i.index for i in resumed.islands] == [3]
+    resumed.run()
+    evo.run()
+    assert [ind.to_json() for ind in resumed.islands[0].population] == \
+        [ind.to_json() for ind in evo.islands[0].population]
+    damaged = dict(old, island="nothing")
+    (tmp_path / "old" / CHECKPOINT).write_text(json.dumps(damaged))
+    with pytest.raises(BtlangError, match="damaged checkpoint"):
+        Evolution.resume(tmp_path / "old", toy_fitness)

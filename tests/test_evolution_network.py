@@ -196,10 +196,8 @@ def test_network_option_errors(tmp_path, capsys):
 
 
 if __name__ == "__main__":
-    from btlang.cli import cmd_island
     from btlang.cli.main import main
     from btlang.evolution import run
 
-    cmd_island._evaluator = cheap_evaluator  # type: ignore[assignment]
-    run._default_evaluator = cheap_evaluator  # type: ignore[assignment]
+    run.default_evaluator = cheap_evaluator  # type: ignore[assignment]
     sys.exit(main(sys.argv[1:]))

@@ -184,7 +184,7 @@ def test_evolve_and_island_take_the_model(tmp_path):
     assert cmd_evolve._config(args).model == load_model(EXAMPLE)
     assert cmd_evolve._config(parser.parse_args(["evolve"])) == EAConfig.preset("default")
     args = parser.parse_args(["island", "--bind", "tcp://127.0.0.1:0", "--model", EXAMPLE])
-    assert cmd_island._config(args).model == load_model(EXAMPLE)
+    assert cmd_island._config(args, 0).model == load_model(EXAMPLE)
     # --resume keeps the run's model
     assert main(["evolve", "--resume", str(tmp_path), "--model", EXAMPLE]) == 2
     assert main(["island", "--resume", str(tmp_path), "--model", EXAMPLE]) == 2

@@ -111,7 +111,7 @@ def test_two_islands_exchange_through_kill_and_resume(tmp_path):
         # the kill.
         def heard(island: int) -> list[int]:
             state = json.loads((out / f"island-{island}" / "checkpoint.json").read_text())
-            return [json.loads(m)["generation"] for m in state["island"]["heard"][str(1 - island)]]
+            return [json.loads(m)["generation"] for m in state["islands"][0]["heard"][str(1 - island)]]
 
         assert max(heard(0)) > killed_at, heard(0)
         assert max(heard(1)) > island0_at_kill, heard(1)
@@ -190,8 +190,8 @@ def test_btc_island_with_the_simulator(tmp_path):
 
 
 if __name__ == "__main__":
-    from btlang.cli import cmd_island
     from btlang.cli.main import main
+    from btlang.evolution import run
 
-    cmd_island._evaluator = cheap_evaluator  # type: ignore[assignment]
+    run.default_evaluator = cheap_evaluator  # type: ignore[assignment]
     sys.exit(main(sys.argv[1:]))

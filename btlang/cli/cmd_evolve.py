@@ -30,7 +30,6 @@ without ``--bind``/``--peer`` is.
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 import time
 from datetime import datetime
@@ -38,15 +37,16 @@ from pathlib import Path
 
 from btlang.cli.evolution_options import (
     DEFAULTS,
-    Stopper,
     add_keys_option,
     add_population_options,
     base_config,
     check_addresses,
     flag_values,
+    hostname,
     open_transport,
     population_overrides,
     refuse_changes_on_resume,
+    run_until_stopped,
 )
 from btlang.errors import BtlangError, UsageError
 from btlang.evolution.config import EAConfig
@@ -155,12 +155,6 @@ def _never_began(out: Path) -> bool:
 def _clear_unbegun(out: Path) -> None:
     for name in ("run.sqlite", "run.sqlite-wal", "run.sqlite-shm"):
         (out / name).unlink(missing_ok=True)
-
-
-def _hostname() -> str:
-    import socket
-
-    return socket.gethostname()
 
 
 def _progress_line(evo, summary) -> str:
@@ -329,7 +323,7 @@ def run(args: argparse.Namespace) -> int:
             if link is not None:
                 link.close()
             raise
-        host = None if link is None else f"{_hostname()} {link.bound_endpoint}"
+        host = None if link is None else f"{hostname()} {link.bound_endpoint}"
         if not args.quiet:
             c = config
             real = f", real swarm every {c.swap_every:g}s" if c.real_swarm else ""
@@ -350,38 +344,20 @@ def run(args: argparse.Namespace) -> int:
                 link.close()
             store.close("failed")
             raise
-    stopper = Stopper("btc evolve: stopping after this generation (Ctrl-C again to abandon it)")
-    previous = {s: signal.signal(s, stopper) for s in (signal.SIGINT, signal.SIGTERM)}  # SIGTERM as Ctrl-C
     start = time.perf_counter()
-    status = "finished"
-    try:
-        warned: set[int] = set()
+    warned: set[int] = set()
 
-        def progress(summary) -> None:
-            if not args.quiet:
-                print(_progress_line(evo, summary), flush=True)
-            clashes = evo.clashes - warned
-            if clashes:
-                warned.update(clashes)
-                print(f"btc evolve: another process also broadcasts as island(s) "
-                      f"{', '.join(map(str, sorted(clashes)))}; their migrants are ignored. Give each "
-                      f"machine its own --island-offset", file=sys.stderr, flush=True)
+    def progress(summary) -> None:
+        if not args.quiet:
+            print(_progress_line(evo, summary), flush=True)
+        clashes = evo.clashes - warned
+        if clashes:
+            warned.update(clashes)
+            print(f"btc evolve: another process also broadcasts as island(s) "
+                  f"{', '.join(map(str, sorted(clashes)))}; their migrants are ignored. Give each "
+                  f"machine its own --island-offset", file=sys.stderr, flush=True)
 
-        pace = float(evo.network["pace"]) if evo.network else 0.0
-        evo.run(progress=progress, should_stop=lambda: stopper.requested, pace=pace)
-        if not evo.done:
-            status = "interrupted"
-    except KeyboardInterrupt:
-        status = "interrupted"
-        raise
-    except BaseException:
-        status = "failed"
-        raise
-    finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
-        evo.close()
-        store.close(status)
+    status = run_until_stopped(evo, store, progress, "evolve")
     fresh = _fresh(out, args.fresh, args.quiet)
     best, best_path, reduced_path, how = write_results(evo, out, fresh)
     if not args.quiet:

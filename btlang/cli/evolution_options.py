@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
 from btlang.cli.arguments import duration, positive_float
@@ -146,6 +146,39 @@ class Stopper:
             raise KeyboardInterrupt
         self.requested = True
         print(f"\n{self.message}", file=sys.stderr)
+
+
+def run_until_stopped(evo, store, progress: Callable[[object], None], command: str) -> str:
+    """Step ``evo`` (a ``btlang.evolution.run.Evolution``) to its end, or until Ctrl-C or SIGTERM
+    asks it to stop after the generation in progress (a second Ctrl-C abandons that generation);
+    then close its link and ``store`` with the run's status, which is returned: "finished",
+    "interrupted" or "failed"."""
+    stopper = Stopper(f"btc {command}: stopping after this generation (Ctrl-C again to abandon it)")
+    previous = {s: signal.signal(s, stopper) for s in (signal.SIGINT, signal.SIGTERM)}
+    status = "finished"
+    try:
+        pace = float(evo.network["pace"]) if evo.network else 0.0
+        evo.run(progress=progress, should_stop=lambda: stopper.requested, pace=pace)
+        if not evo.done:
+            status = "interrupted"
+    except KeyboardInterrupt:
+        status = "interrupted"
+        raise
+    except BaseException:
+        status = "failed"
+        raise
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        evo.close()
+        store.close(status)
+    return status
+
+
+def hostname() -> str:
+    import socket
+
+    return socket.gethostname()
 
 
 def add_keys_option(p: argparse.ArgumentParser) -> None:

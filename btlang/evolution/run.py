@@ -147,7 +147,7 @@ class Evolution:
         islands = [Island(k, config, operators=operators) for k in range(first, first + config.islands)]
         for isl in islands:
             isl.initialise()
-        evaluate = evaluate or _default_evaluator(config)
+        evaluate = evaluate or default_evaluator(config)
         real = _real_swarm(config, store)
         if store is not None:
             for isl in islands:
@@ -176,6 +176,8 @@ class Evolution:
             raise BtlangError(f"{out_dir}: no checkpoint here (expected {path}){hint}") from None
         except (OSError, ValueError) as e:
             raise BtlangError(f"{path}: unreadable checkpoint: {e}") from None
+        if isinstance(state, dict) and state.get("kind") == "island":
+            state = _island_checkpoint_upgraded(state)
         if not isinstance(state, dict) or type(state.get("format")) is not int \
                 or state.get("format") != CHECKPOINT_FORMAT:
             found = state.get("format") if isinstance(state, dict) else type(state).__name__
@@ -201,7 +203,7 @@ class Evolution:
             if numbers != list(range(config.island_offset, config.island_offset + config.islands)):
                 raise ValueError(f"islands numbered {numbers[:5]}, expected {config.island_offset}.."
                                  f"{config.island_offset + config.islands - 1}")
-        evaluate = evaluate or _default_evaluator(config)
+        evaluate = evaluate or default_evaluator(config)
         real = _real_swarm(config, store)
         if real is not None:
             real.replay(segments)
@@ -336,6 +338,19 @@ class Evolution:
         write_atomic(self.out_dir / CHECKPOINT, json.dumps(self.state()))
 
 
+def _island_checkpoint_upgraded(state: dict) -> dict:
+    """A checkpoint that ``btc island`` wrote before it ran as an ``Evolution`` of one island
+    (``{"kind": "island", "config", "network", "island"}``), in today's layout; what is missing
+    or malformed is left for the checks that follow."""
+    island, config = state.get("island"), state.get("config")
+    if not isinstance(island, dict) or not isinstance(config, dict):
+        return {"format": state.get("format")}
+    config = dict(config, islands=1, island_offset=island.get("index"))
+    return {"format": state.get("format"), "config": config,
+            "generation": island.get("generation"), "islands": [island], "segments": [], "history": [],
+            "network": state.get("network")}
+
+
 def saved_network(out_dir) -> dict | None:
     """The network settings (``bind``, ``peers``, ``pace``) kept in ``out_dir``'s checkpoint, or None."""
     try:
@@ -365,9 +380,14 @@ def checked_network(network: object) -> dict | None:
     return {"bind": bind, "peers": list(peers), "pace": float(pace), "keys": keys} if ok else None
 
 
-def _default_evaluator(config: EAConfig) -> Evaluate:
-    from btlang.evolution.evaluator import SimulatorEvaluator
-
+def default_evaluator(config: EAConfig) -> Evaluate:
+    """The swarm simulator, sized for one generation of every island of ``config`` at once."""
+    try:
+        from btlang.evolution.evaluator import SimulatorEvaluator
+    except ModuleNotFoundError as e:
+        if e.name and e.name.startswith("runtime"):
+            raise BtlangError(f"the swarm simulator is not available ({e.name} is missing)") from None
+        raise
     return SimulatorEvaluator(config, max_sims=config.batch)
 
 
