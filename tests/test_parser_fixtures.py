@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from btlang.cli.cmd_fmt import canonical_text
 from btlang.errors import ParseError
 from btlang.parser import decode, parse, parse_file, program_to_text, to_text
+from btlang.parser.formatter import canonical_text
 from btlang.parser.printer import WIDTH
 
 FIXTURES = Path(__file__).parent / "fixtures"

@@ -6,8 +6,8 @@ from __future__ import annotations
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from btlang.cli.cmd_fmt import canonical_text
 from btlang.parser import parse_program, to_text
+from btlang.parser.formatter import canonical_text
 from btlang.testing import trees
 
 comment = st.text(st.sampled_from("abc xyz;θ()"), max_size=12).map(lambda s: ";" + s)
