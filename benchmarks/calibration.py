@@ -34,7 +34,7 @@ from scipy import stats
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from btlang.parser import parse, parse_program  # noqa: E402
+from btlang.parser import parse, parse_file  # noqa: E402
 from btlang.stats import mean_ci95  # noqa: E402
 from runtime import api  # noqa: E402
 from runtime.config import SimConfig, load_model  # noqa: E402
@@ -55,7 +55,7 @@ CASES = [
 def load_tree(name: str):
     if name == "forward":
         return parse(FORWARD)
-    return parse_program((ROOT / "examples" / f"{name}.bt").read_text(encoding="utf-8")).root
+    return parse_file(str(ROOT / "examples" / f"{name}.bt")).root
 
 
 def measure(tree, robots: int, runs: int, profile: str, model: dict | None) -> dict:

@@ -49,7 +49,7 @@ from btlang.evolution.config import EAConfig  # noqa: E402
 from btlang.evolution.fresh import candidates, evaluate_candidates  # noqa: E402
 from btlang.evolution.run import write_atomic  # noqa: E402
 from btlang.evolution.store import RunStore  # noqa: E402
-from btlang.parser import parse_program  # noqa: E402
+from btlang.parser import parse_file  # noqa: E402
 from btlang.stats import mean_ci95  # noqa: E402
 from runtime import api  # noqa: E402
 
@@ -104,7 +104,7 @@ def one_run(ea: str, seed: int, args, work: Path) -> dict:
         corr = elite_correlation(store, config, args.elite_runs) if args.elite_runs else {}
     finally:
         store.close(None)
-    tree = parse_program((out / "best.bt").read_text(encoding="utf-8")).root
+    tree = parse_file(str(out / "best.bt")).root
     row = {"ea": ea, "seed": seed, "dir": str(out), "wall_min": wall / 60.0, "ea_fitness": ea_fitness,
            "fresh_random": measure(tree, "random", args), "fresh_left": measure(tree, "left", args),
            "segments": segments, "elite": corr}
@@ -177,7 +177,7 @@ def main(argv: list[str] | None = None) -> int:
     work.mkdir(parents=True, exist_ok=True)
     print(f"{len(args.ea)} EAs x {len(args.seeds)} seeds: {args.islands} islands x {args.pop}, "
           f"{args.seconds:g} s, {args.generations} generations; runs in {work}", flush=True)
-    pusher = parse_program((ROOT / "examples" / "pusher.bt").read_text(encoding="utf-8")).root
+    pusher = parse_file(str(ROOT / "examples" / "pusher.bt")).root
     baseline = {"random": measure(pusher, "random", args), "left": measure(pusher, "left", args)}
     rows = [one_run(ea, seed, args, work) for seed in args.seeds for ea in args.ea]
     rows.sort(key=lambda r: (args.ea.index(r["ea"]), r["seed"]))

@@ -140,10 +140,10 @@ def test_compile_writes_the_model_into_the_constants(tmp_path, capsys):
 
 # --- the model changes the simulation; no model is today's simulation ----------------------
 def test_a_model_changes_the_simulation_and_no_model_does_not():
-    from btlang.cli.cmd_check import load_program
+    from btlang.parser import parse_file
     from runtime import api
 
-    tree = load_program(PUSHER).root
+    tree = parse_file(PUSHER).root
     today = api.simulate(tree, **TINY).sum_dx
     assert np.any(today != 0)  # the test means something: the frisbee moved in some runs
     np.testing.assert_array_equal(api.simulate(tree, **TINY, model=None).sum_dx, today)

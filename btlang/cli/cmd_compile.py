@@ -13,9 +13,9 @@ import argparse
 import sys
 
 from btlang import __version__
-from btlang.cli.cmd_check import load_program
 from btlang.cli.outputs import guard_output, write_text_atomic
 from btlang.errors import UsageError
+from btlang.parser import parse_file
 from runtime.config import PROFILES, SimConfig, load_model
 
 
@@ -49,7 +49,7 @@ def source_for(tree, config: SimConfig, sims: int, origin: str, model_file: str 
 def run(args: argparse.Namespace) -> int:
     if args.output:
         guard_output(args.output, [args.file, args.model])
-    tree = load_program(args.file).root
+    tree = parse_file(args.file).root
     if not 1 <= args.robots <= 16 or args.sims < 1:
         raise UsageError("--robots must be 1..16 and --sims at least 1")
     model = load_model(args.model) if args.model else None

@@ -20,12 +20,11 @@ import argparse
 import os
 import sys
 
-from btlang.cli.cmd_check import STDIN, display_name, read_source
 from btlang.errors import BtlangError, ParseError, UsageError, shown
 from btlang.files import atomic_write
 from btlang.parser import decode
 from btlang.parser.formatter import canonical_text
-from btlang.parser.parser import normalise_newlines
+from btlang.parser.parser import STDIN, display_name, normalise_newlines, read_source
 from btlang.parser.printer import WIDTH
 
 

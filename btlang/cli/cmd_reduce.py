@@ -13,10 +13,9 @@ import argparse
 import sys
 
 from btlang.ast import Node, strip_prefix, with_prefix
-from btlang.cli.cmd_check import load_program
 from btlang.cli.outputs import guard_output, write_text_atomic
 from btlang.errors import UsageError
-from btlang.parser import to_text
+from btlang.parser import parse_file, to_text
 from btlang.reducer.driver import DEFAULT_STEP_LIMIT, reduce_tree
 from btlang.reducer.report import explain
 
@@ -33,7 +32,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def read_tree(path: str) -> Node:
     """The root tree of ``path`` (``-``: standard input), read as every command reads a file."""
-    return load_program(path).root
+    return parse_file(path).root
 
 
 def run(args: argparse.Namespace) -> int:

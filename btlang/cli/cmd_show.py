@@ -14,9 +14,8 @@ import argparse
 import sys
 
 from btlang.ast import Node, flatten
-from btlang.cli.cmd_check import load_program
 from btlang.nodes import ACTION, COMPOSITE, CONSTANT, DECORATOR, QUERY
-from btlang.parser import format_number
+from btlang.parser import format_number, parse_file
 
 INDENT = "  "
 # Graphviz node attributes per node group
@@ -70,7 +69,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    tree = load_program(args.file).root
+    tree = parse_file(args.file).root
     lines = outline_lines(tree) if args.format == "outline" else dot_lines(tree)
     sys.stdout.write("\n".join(lines) + "\n")
     return 0

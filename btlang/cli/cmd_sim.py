@@ -20,8 +20,8 @@ import math
 import numpy as np
 
 from btlang.cli.arguments import duration, positive_int
-from btlang.cli.cmd_check import load_program
 from btlang.errors import BtlangError, UsageError
+from btlang.parser import parse_file
 from btlang.stats import mean_ci95
 from runtime.config import PROFILES, STARTS, SimConfig, load_model, randomised
 from runtime.taichi_env import ARCHES
@@ -80,7 +80,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    tree = load_program(args.file).root
+    tree = parse_file(args.file).root
     if args.robots > 16:
         raise UsageError("--robots must be 1..16")
     model = load_model(args.model) if args.model else None

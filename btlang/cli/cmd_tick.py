@@ -27,11 +27,11 @@ import sys
 import numpy as np
 
 from btlang.ast import FlatNode, flatten
-from btlang.cli.cmd_check import load_program
 from btlang.errors import BtlangError, UsageError
 from btlang.f32math import REG_LIMIT, cos_sin_deg
 from btlang.interpreter import Interpreter, Sensors, TickResult
 from btlang.nodes import STATUS_NAMES, WRITABLE
+from btlang.parser import parse_file
 from runtime.config import RobotModel
 from runtime.world import blue_table
 
@@ -187,7 +187,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--ticks must be at least 1, found {args.ticks}")
     if not 0 <= args.seed < 2**32:
         raise UsageError(f"--seed must be in 0..2^32-1, found {args.seed}")
-    tree = load_program(args.file).root
+    tree = parse_file(args.file).root
     inputs = read_sensors(args.sensors)
     ticks = args.ticks if args.ticks is not None else len(inputs)
     interp = Interpreter(tree)

@@ -15,9 +15,10 @@ from __future__ import annotations
 
 import difflib
 import math
+import sys
 
 from btlang.ast import Node, Program, node_count
-from btlang.errors import ParseError
+from btlang.errors import BtlangError, ParseError
 from btlang.nodes import (
     COMPONENT_KINDS,
     COMPONENTS,
@@ -497,7 +498,29 @@ def read_bounded(f, filename: str) -> bytes:
     return data
 
 
+STDIN = "-"
+
+
+def display_name(path: str) -> str:
+    """How messages name ``path`` (``-`` is standard input)."""
+    return "<stdin>" if path == STDIN else path
+
+
+def read_source(path: str) -> bytes:
+    """The bytes of a btlang file (``-``: standard input), at most ``MAX_SOURCE_BYTES``, or a
+    BtlangError naming the file."""
+    if path == STDIN:
+        return read_bounded(sys.stdin.buffer, display_name(path))
+    try:
+        with open(path, "rb") as f:
+            return read_bounded(f, path)
+    except IsADirectoryError:
+        raise BtlangError(f"{path}: error: is a directory, expected a .bt file") from None
+    except OSError as e:
+        raise BtlangError(f"{path}: error: cannot read file: {e.strerror}") from None
+
+
 def parse_file(path: str) -> Program:
-    with open(path, "rb") as f:
-        data = read_bounded(f, path)
-    return parse_program(data, path)
+    """Read and parse one file (``-``: standard input); errors are ``BtlangError`` with the file,
+    and for bad text its line and column."""
+    return parse_program(read_source(path), display_name(path))
