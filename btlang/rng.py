@@ -49,13 +49,17 @@ def pcg_np(v: np.ndarray) -> np.ndarray:
     return ((w >> np.uint64(22)) ^ w) & np.uint64(MASK32)
 
 
+def hash_key_np(seed, sim, robot, tick, channel) -> np.ndarray:
+    """Vectorised ``hash_key``; arguments (taken modulo 2**32) broadcast against each other;
+    dtype uint64, values < 2**32."""
+    m = np.uint64(MASK32)
+    h = pcg_np(channel)
+    for part in (tick, robot, sim, seed):
+        h = pcg_np((np.asarray(part).astype(np.uint64) & m) + h)
+    return h
+
+
 def rand01_np(seed, sim, robot, tick, channel) -> np.ndarray:
     """Vectorised ``rand01``; arguments broadcast against each other."""
-    m = np.uint64(MASK32)
-    u = lambda x: np.asarray(x).astype(np.uint64)  # noqa: E731
-    h = pcg_np(u(channel))
-    h = pcg_np((u(tick) + h) & m)
-    h = pcg_np((u(robot) + h) & m)
-    h = pcg_np((u(sim) + h) & m)
-    h = pcg_np((u(seed) + h) & m)
+    h = hash_key_np(seed, sim, robot, tick, channel)
     return ((h >> np.uint64(8)).astype(np.float64) * (1.0 / 16777216.0)).astype(np.float32)

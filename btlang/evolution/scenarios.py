@@ -10,22 +10,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from btlang.rng import hash_key, pcg_np
+from btlang.rng import hash_key, hash_key_np
 
 EVAL_CHANNEL = 0x5CE0  # hash channel of evaluation scenarios
 REAL_CHANNEL = 0x5CE1  # hash channel of the real swarm's scenario
-MASK32 = np.uint64(0xFFFFFFFF)
 
 
 def scenario_ids(seed: int, island: int, generation: int, n: int) -> np.ndarray:
     """uint32 ids of slots 0..n-1 of ``island`` at ``generation``."""
-    u = np.uint64
-    h = pcg_np(np.full(n, EVAL_CHANNEL, dtype=np.uint64))
-    h = pcg_np((np.arange(n, dtype=np.uint64) + h) & MASK32)
-    h = pcg_np((u(generation & 0xFFFFFFFF) + h) & MASK32)
-    h = pcg_np((u(island & 0xFFFFFFFF) + h) & MASK32)
-    h = pcg_np((u(seed & 0xFFFFFFFF) + h) & MASK32)
-    return h.astype(np.uint32)
+    slots = np.arange(n, dtype=np.uint64)
+    return hash_key_np(seed & 0xFFFFFFFF, island & 0xFFFFFFFF, generation & 0xFFFFFFFF, slots,
+                       EVAL_CHANNEL).astype(np.uint32)
 
 
 def real_scenario_id(seed: int) -> int:
