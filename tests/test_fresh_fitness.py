@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from btlang.ast import node_count, strip_prefix
-from btlang.cli import cmd_evolve
+from btlang.cli import cmd_evolve, evolution_options
 from btlang.cli.main import main
 from btlang.evolution import fresh as fr
 from btlang.evolution.config import EAConfig
@@ -136,7 +136,7 @@ def test_the_store_keeps_evaluations_and_migrates_old_stores(tmp_path):
     conn.commit()
     conn.close()
     old = RunStore.open(out)
-    assert old.info()["schema_version"] == SCHEMA_VERSION == 2
+    assert old.info()["schema_version"] == SCHEMA_VERSION == 3
     assert old.fresh() == [] and len(old.generations()) == CONFIG.islands * CONFIG.generations
     fr.fresh_evaluate(old, n=3, simulate=small_fresh)
     assert old.fresh()[0]["n"] == 3
@@ -208,7 +208,7 @@ def test_ctrl_c_then_resume_with_fresh_evaluation(tmp_path, monkeypatch, capsys)
     out = tmp_path / "run"
     argv = ["evolve", "--islands", "1", "--pop", "8", "--seconds", "2", "--robots", "2",
             "--no-real-swarm", "--generations", "3", "--fresh", "4", "--quiet", "--out", str(out)]
-    monkeypatch.setattr(cmd_evolve, "Stopper", StopAfterOne)
+    monkeypatch.setattr(evolution_options, "Stopper", StopAfterOne)
     assert main(argv) == 130
     assert "continue with btc evolve --resume" in capsys.readouterr().err
     assert (out / "best.bt").is_file()

@@ -96,21 +96,19 @@ def test_individuals_are_inserted_once_and_rerecording_replaces(tmp_path):
     store.close()
 
 
-def test_migrations_segments_checkpoints(tmp_path):
+def test_migrations_and_segments(tmp_path):
     store = RunStore.create(tmp_path / "r", {})
     remote = Migrant(source_island=3, id=make_id(3, 42), tree_text=tree_text(TREES[2]), n_evals=4,
                      mean=0.3, var=0.02, generation=5)
     pop = population(0, 0)
-    store.record_generation(0, 0, pop, pop[0].id, migrants_in=[remote], checkpoint=b"state0")
-    store.record_generation(0, 1, pop, pop[0].id, checkpoint="state1")
+    store.record_generation(0, 0, pop, pop[0].id, migrants_in=[remote])
+    store.record_generation(0, 1, pop, pop[0].id)
     (mig,) = store.migrations(island=0)
     route = (mig["generation"], mig["to_island"], mig["from_island"], mig["individual_id"])
     assert route == (0, 0, 3, remote.id)
     assert mig["source_generation"] == 5 and mig["mean"] == pytest.approx(0.3)
     known = store.individual(remote.id)
     assert known["operator"] == "remote" and known["tree"] == remote.tree_text
-    assert store.load_checkpoint(0) == (1, b"state1")
-    assert store.load_checkpoint(9) is None
 
     log = store.logs_dir / "segment-0.npz"
     log.write_bytes(b"")
@@ -159,6 +157,27 @@ def test_schema_version_mismatch_is_refused(tmp_path):
     conn.close()
     with pytest.raises(StoreError, match="schema version 99"):
         RunStore.open(tmp_path / "r")
+
+
+def test_a_version_2_store_loses_its_unused_checkpoints_table_and_nothing_else(tmp_path):
+    store = RunStore.create(tmp_path / "r", {"seed": 3})
+    pop = population(0, 0)
+    store.record_generation(0, 0, pop, pop[0].id)
+    store.close()
+    conn = sqlite3.connect(tmp_path / "r" / "run.sqlite")
+    conn.execute("CREATE TABLE checkpoints (island INTEGER, generation INTEGER, state BLOB)")
+    conn.execute("INSERT INTO checkpoints VALUES (0, 0, x'00')")
+    conn.execute("UPDATE schema_version SET version = 2")
+    conn.commit()
+    conn.close()
+    store = RunStore.open(tmp_path / "r")
+    assert store.info()["schema_version"] == 3 and store.integrity_problems() == []
+    assert [r["id"] for r in store.population(0, 0)] == [ind.id for ind in pop]
+    store.close(None)
+    conn = sqlite3.connect(tmp_path / "r" / "run.sqlite")
+    tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+    conn.close()
+    assert "checkpoints" not in tables and {"individuals", "population", "generations"} <= tables
 
 
 def test_find_runs_finds_nested_island_stores(tmp_path):

@@ -56,7 +56,7 @@ def writer(run_dir: str, mode: str, marker: str) -> None:
         pop = make_population(0, generation)
         if mode == "stall" and generation == 3:
             pop = StallingPopulation(pop, Path(marker))
-        store.record_generation(0, generation, pop, pop[0].id, [], {"wall_time": 0.0}, checkpoint=b"x")
+        store.record_generation(0, generation, pop, pop[0].id, [], {"wall_time": 0.0})
         generation += 1
         Path(marker + f".{generation}").write_text("")  # generations 0..generation-1 are committed
 
@@ -91,9 +91,6 @@ def assert_whole(run_dir: Path) -> int:
             assert len(rows) == POP == g["pop_size"]
             assert [r["id"] for r in rows] == [ind.id for ind in make_population(0, g["generation"])]
         assert [g["generation"] for g in gens] == list(range(len(gens)))
-        last = store.last_generation(0)
-        if last is not None:
-            assert store.load_checkpoint(0) == (last, b"x")
         return len(gens)
     finally:
         store.close(status=None)
@@ -108,7 +105,7 @@ def test_kill_inside_a_generation_transaction(tmp_path):
     # The store is usable again: a resumed writer redoes generation 3.
     store = RunStore.open(tmp_path / "run")
     pop = make_population(0, 3)
-    store.record_generation(0, 3, pop, pop[0].id, [], {}, checkpoint=b"x")
+    store.record_generation(0, 3, pop, pop[0].id, [], {})
     store.close()
     assert assert_whole(tmp_path / "run") == 4
 

@@ -31,7 +31,7 @@ from btlang.errors import BtlangError
 
 DB_NAME = "run.sqlite"
 LOGS_DIR = "logs"
-SCHEMA_VERSION = 2  # 2: + fresh_evaluations (a version-1 store is migrated on open)
+SCHEMA_VERSION = 3  # 2: + fresh_evaluations; 3: - checkpoints (unused); older stores are migrated on open
 REMOTE_OPERATOR = "remote"  # an individual known here only as a migrant heard from another island
 BUSY_TIMEOUT_MS = 10_000  # readers (btc runs) may overlap a writer
 
@@ -101,12 +101,6 @@ CREATE TABLE segments (
     trees TEXT NOT NULL,
     log_path TEXT
 );
-CREATE TABLE checkpoints (
-    island INTEGER NOT NULL,
-    generation INTEGER NOT NULL,
-    state BLOB NOT NULL,
-    PRIMARY KEY (island, generation)
-);
 """ + "\n"
 
 # Schema version 2: the fresh (held-out) evaluations of candidates (btlang.evolution.fresh).
@@ -136,7 +130,9 @@ SCHEMA += FRESH_SCHEMA
 TABLES = tuple(re.findall(r"CREATE TABLE (\w+)", SCHEMA))  # every table a store of this version has
 # How a store of an older version is brought up to SCHEMA_VERSION: from version v, run
 # MIGRATIONS[v] (one transaction with the version update), then v + 1, ...
-MIGRATIONS = {1: FRESH_SCHEMA}
+# Version 3 drops a table of per-island resume states that nothing wrote (runs resume from
+# their checkpoint.json).
+MIGRATIONS = {1: FRESH_SCHEMA, 2: "DROP TABLE IF EXISTS checkpoints"}
 
 # An individual of a recorded population is inserted once; if a migrant placeholder
 # ("remote") came first (the source island records after the island it migrated to), the
@@ -388,7 +384,6 @@ class RunStore:
         best_id: int | None,
         migrants_in: Iterable[Any] = (),
         stats: dict | None = None,
-        checkpoint: bytes | str | None = None,
     ) -> None:
         """Write one island's generation as ONE transaction.
 
@@ -397,8 +392,7 @@ class RunStore:
         ``migrants_in``: the ``Migrant``s that entered the population this generation.
         ``stats``: mean_fitness, best_fitness, wall_time, sims_per_s (columns; mean and best
         default to the population's mean of means and the best individual's mean) plus any
-        other JSON values. ``checkpoint``: optional opaque resume state, kept with the
-        generation (see ``load_checkpoint``). Recording a generation that is already there
+        other JSON values. Recording a generation that is already there
         replaces it (a resumed run redoing the generation a crash interrupted).
         """
         island, generation = int(island), int(generation)
@@ -406,7 +400,7 @@ class RunStore:
         new_ids: set[int] = set()
         rows: list[tuple] = []
         with self._transaction() as c:
-            for table in ("population", "generations", "checkpoints"):
+            for table in ("population", "generations"):
                 c.execute(f"DELETE FROM {table} WHERE island = ? AND generation = ?", (island, generation))
             c.execute("DELETE FROM migrations WHERE to_island = ? AND generation = ?", (island, generation))
             means: list[float] = []
@@ -452,12 +446,6 @@ class RunStore:
                 (island, generation, None if best_id is None else int(best_id),
                  *(_real(stats.get(k)) for k in STAT_COLUMNS), pop_size, extra_text, _now()),
             )
-            if checkpoint is not None:
-                blob = checkpoint.encode() if isinstance(checkpoint, str) else bytes(checkpoint)
-                c.execute("INSERT INTO checkpoints (island, generation, state) VALUES (?, ?, ?)",
-                          (island, generation, blob))
-                # Keep only the newest checkpoint per island: resume needs no other.
-                c.execute("DELETE FROM checkpoints WHERE island = ? AND generation < ?", (island, generation))
             c.execute("UPDATE runs SET updated = ? WHERE id = 1", (_now(),))
         self._known_ids |= new_ids  # only once committed
 
@@ -661,14 +649,6 @@ class RunStore:
         """Every individual once (id order), streamed."""
         for r in self._conn.execute("SELECT * FROM individuals ORDER BY id"):
             yield dict(r)
-
-    def load_checkpoint(self, island: int) -> tuple[int, bytes] | None:
-        """(generation, state) of the island's newest checkpoint, or None."""
-        rows = self._rows(
-            "SELECT generation, state FROM checkpoints WHERE island = ? ORDER BY generation DESC LIMIT 1",
-            (int(island),),
-        )
-        return (rows[0][0], bytes(rows[0][1])) if rows else None
 
     def integrity_problems(self) -> list[str]:
         """Empty when the database is sound and every recorded generation is whole."""
