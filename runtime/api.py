@@ -99,8 +99,7 @@ def log_trajectory(
     sim = _simulator(config, 1, backend, arch)
     sim.reset(np.array([scenario]), seed)
     sim.load([tree], np.zeros(1, np.int64))
-    log = sim.run(config.ticks, log=True)
-    assert isinstance(log, TrajectoryLog)
+    log = sim.run_logged(config.ticks)
     from btlang.parser import to_text
 
     log.meta["tree"] = to_text(tree)

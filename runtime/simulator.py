@@ -198,20 +198,21 @@ class Simulator:
             getattr(mod, name).from_numpy(full)
 
     # -- running -----------------------------------------------------------------------------
-    def run(self, ticks: int, log: bool = False, log_sim: int = 0) -> EvalResult | TrajectoryLog:
-        """Advance every simulation by ``ticks`` control steps from the current state.
-
-        Returns the fitness of this stretch (sum_dx counted from its start), or with
-        ``log=True`` the trajectory log of simulation ``log_sim``.
-        """
+    def run(self, ticks: int) -> EvalResult:
+        """Advance every simulation by ``ticks`` control steps from the current state; the
+        fitness of this stretch (sum_dx counted from its start)."""
         self._check_owner()
-        mod = self.mod
-        mod.zero_sum_dx(self.n_sims)
-        if not log:
-            self._advance(int(ticks))
-            self._check_advanced()
-            return self._result(ticks)
-        return self._run_logged(int(ticks), log_sim)
+        self.mod.zero_sum_dx(self.n_sims)
+        self._advance(int(ticks))
+        self._check_advanced()
+        return self._result(ticks)
+
+    def run_logged(self, ticks: int, sim: int = 0) -> TrajectoryLog:
+        """Advance every simulation by ``ticks`` control steps, tick by tick; the trajectory log of
+        simulation ``sim`` (every pose, sensor reading and actuator output)."""
+        self._check_owner()
+        self.mod.zero_sum_dx(self.n_sims)
+        return self._run_logged(int(ticks), sim)
 
     def ticks_per_launch(self) -> int:
         """Control steps per ``simulate`` launch: the whole run on the CPU; on a GPU as many as keep

@@ -8,6 +8,7 @@ behaviour metrics. Plain numpy arrays, saved as one ``.npz`` file
 from __future__ import annotations
 
 import json
+import os
 import zipfile
 from dataclasses import dataclass, field, fields
 
@@ -84,7 +85,7 @@ class TrajectoryLog:
     def robots(self) -> int:
         return int(self.status.shape[1])
 
-    def save(self, path: str) -> None:
+    def save(self, path: str | os.PathLike[str]) -> None:
         """Write ``path`` (.npz) atomically."""
         arrays = {name: getattr(self, name) for name in ARRAYS}
         arrays["meta"] = np.array(json.dumps(self.meta))

@@ -149,7 +149,7 @@ def camera():
 
 def blue_bits(sim, poses, frisbee):
     start(sim, [poses], [frisbee], tree=STILL)
-    left, centre, right = sim.run(1, log=True).blue[0, 0]  # robot 0's thirds at the first tick
+    left, centre, right = sim.run_logged(1).blue[0, 0]  # robot 0's thirds at the first tick
     return int(left) | int(centre) << 1 | int(right) << 2
 
 

@@ -63,7 +63,7 @@ def test_one_long_launch_equals_many_one_tick_launches():
     sim.load(trees, np.arange(5))
     steps = sum(sim.run(1).sum_dx.astype(np.float64) for _ in range(200))
     assert np.allclose(whole, steps, atol=1e-5)  # float32 partial sums vs one running sum
-    log = sim.run(1, log=True)  # and the log path stays consistent with the plain path
+    log = sim.run_logged(1)  # and the log path stays consistent with the plain path
     assert log.poses.shape == (2, 9, 3)
 
 

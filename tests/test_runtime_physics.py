@@ -61,7 +61,7 @@ def test_relocation_jump_is_not_counted():
     sim.load([parse("(movcv vgoal 1 0)")], np.zeros(1, int))
     x0 = -1 + DISC + 0.01
     sim.set_world(np.array([[[x0 + DISC + R + 0.002, 0.0, np.pi]]]), np.array([[x0, 0.0]]))
-    log = sim.run(20, log=True)
+    log = sim.run_logged(20)
     assert log.relocated.any()
     k = int(np.argmax(log.relocated))
     assert np.hypot(*log.frisbee[k + 1]) < 0.05  # back near the centre

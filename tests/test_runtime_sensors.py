@@ -24,7 +24,7 @@ def sense(sim, poses, frisbee=(0.0, 0.0)):
     sim.reset(np.arange(1), 0)
     sim.load([parse("(movcv vgoal 0 0)")], np.zeros(1, int))
     sim.set_world(np.array([poses], np.float32), np.array([frisbee], np.float32))
-    return sim.run(1, log=True)
+    return sim.run_logged(1)
 
 
 def test_ir_sees_a_wall_at_a_known_distance(sim):

@@ -85,14 +85,13 @@ class RealSwarm:
         self.segments: list[Segment] = []
         self._started = False
 
-    def _advance(self, trees: list[Node], log: bool):
+    def _load(self, trees: list[Node]) -> None:
         if not self._started:
             self.simulator.reset(np.array([self.scenario], dtype=np.uint32), self.config.seed)
             self._started = True
         unique: dict[Node, int] = {}
         tree_of_sim = np.array([[unique.setdefault(t, len(unique)) for t in trees]], dtype=np.int32)
         self.simulator.load([with_prefix(t) for t in unique], tree_of_sim)
-        return self.simulator.run(self.ticks, log=log)
 
     def run_segment(self, t_start: float, fittest: list[Node]) -> Segment:
         """Run one segment; ``fittest[k]`` is island k's current fittest evolved tree."""
@@ -100,7 +99,8 @@ class RealSwarm:
         from runtime.fitness import raw_fitness
 
         trees = [fittest[i % len(fittest)] for i in range(self.config.robots)]
-        log = self._advance(trees, log=True)
+        self._load(trees)
+        log = self.simulator.run_logged(self.ticks)
         number = len(self.segments) + 1
         v_max = self.sim_config.controller.v_max
         f_real = float(raw_fitness(frisbee_sum_dx(log), self.config.swap_every, v_max))
@@ -118,5 +118,6 @@ class RealSwarm:
     def replay(self, segments: list[Segment]) -> None:
         """Re-run recorded segments (after a resume) to restore the swarm's state."""
         for seg in segments:
-            self._advance([parse(t, "<checkpoint>") for t in seg.trees], log=False)
+            self._load([parse(t, "<checkpoint>") for t in seg.trees])
+            self.simulator.run(self.ticks)
         self.segments = list(segments)
