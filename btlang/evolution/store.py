@@ -28,6 +28,8 @@ from pathlib import Path
 from typing import Any
 
 from btlang.errors import BtlangError
+from btlang.evolution.individual import Individual, tree_text
+from btlang.evolution.transport import Migrant
 
 DB_NAME = "run.sqlite"
 LOGS_DIR = "logs"
@@ -168,22 +170,10 @@ def _real(x: Any) -> float | None:
     return f if math.isfinite(f) else None
 
 
-def _tree_text(tree: Any) -> str:
-    if isinstance(tree, str):
-        return tree
-    from btlang.evolution.individual import tree_text
-
-    return tree_text(tree)
-
-
-def _born(ind: Any, recorded_at: int) -> int:
-    """The generation an individual was born in: its own ``born``/``born_generation``
-    attribute if it has one, else the generation it is first recorded in."""
-    for name in ("born", "born_generation"):
-        value = getattr(ind, name, None)
-        if value is not None:
-            return int(value)
-    return recorded_at
+def _born(ind: Individual, recorded_at: int) -> int:
+    """The generation an individual was born in (``born``), else the generation it is first
+    recorded in."""
+    return recorded_at if ind.born is None else int(ind.born)
 
 
 def db_path(run: str | os.PathLike[str]) -> Path:
@@ -380,15 +370,14 @@ class RunStore:
         self,
         island: int,
         generation: int,
-        population: Iterable[Any],
+        population: Iterable[Individual],
         best_id: int | None,
-        migrants_in: Iterable[Any] = (),
+        migrants_in: Iterable[Migrant] = (),
         stats: dict | None = None,
     ) -> None:
         """Write one island's generation as ONE transaction.
 
-        ``population``: Individuals (id, parents, operator, tree, n_evals, mean, var,
-        optionally born/born_generation). New individuals are inserted once.
+        ``population``: the island's ``Individual``s in slot order; new ones are inserted once.
         ``migrants_in``: the ``Migrant``s that entered the population this generation.
         ``stats``: mean_fitness, best_fitness, wall_time, sims_per_s (columns; mean and best
         default to the population's mean of means and the best individual's mean) plus any
@@ -412,7 +401,7 @@ class RunStore:
                     c.execute(
                         INSERT_INDIVIDUAL,
                         (ind_id, island, _born(ind, generation), json.dumps([int(p) for p in ind.parents]),
-                         str(ind.operator), _tree_text(ind.tree)),
+                         str(ind.operator), tree_text(ind.tree)),
                     )
                     new_ids.add(ind_id)
                 mean = _real(ind.mean)
