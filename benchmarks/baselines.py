@@ -1,6 +1,6 @@
 """Baselines: the frisbee scenario written without btlang, timed beside btlang's simulator.
 
-Spec section 7, third bullet. Three versions of the same task (nine robots, one frisbee,
+Recorded in docs/benchmarks.md ("Baselines"). Three versions of the same task (nine robots, one frisbee,
 2 m x 1.5 m arena, 100 ms control steps, the controller ``(sel avoiding (movcv vgoal 1 0))``:
 drive forward, turn away from obstacles):
 

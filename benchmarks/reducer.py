@@ -1,6 +1,6 @@
 """Benchmark: the reducer over random trees, and every reduction confirmed.
 
-Spec section 7 / issue #4. Two populations, both under the fixed prefix
+Recorded in docs/benchmarks.md ("Reducer"). Two populations, both under the fixed prefix
 ``(sel avoiding EVOLVED)``:
 
 - ``ramped``: ``--trees`` (default 1000) trees of Koza's ramped half-and-half,

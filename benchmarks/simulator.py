@@ -1,4 +1,4 @@
-"""Simulator throughput benchmark (spec section 7, first two bullets).
+"""Simulator throughput benchmark (recorded in docs/benchmarks.md, "Simulator").
 
 Robot control-steps per second for nine robots, 60 s runs, a seeded population
 of ~130-node random trees under the avoiding prefix, batches of 256/1024/4096

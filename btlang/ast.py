@@ -3,7 +3,7 @@
 A tree is a ``Node``: an operator name from the node table, a tuple of
 arguments (child ``Node``s, register names as ``str``, numbers as ``float`` or
 ``int`` for ``N``), and, for probabilistic nodes, a randomness ``key`` that
-survives printing, parsing and reduction (spec section 2). Passes never edit a
+survives printing, parsing and reduction (docs/language.md). Passes never edit a
 tree; they build new ones. Two equal subtrees are equal values, so per-node
 state (memory of ``seqm``/``selm``/``repeat``) is keyed by preorder position,
 never by node identity.

@@ -1,6 +1,6 @@
 """Controller defaults: the numbers the tree semantics and the motor law use.
 
-Spec sections 2 and 3. The robot, arena, physics and task defaults live in
+Meaning: docs/language.md, docs/runtime.md. The robot, arena, physics and task defaults live in
 ``runtime.config``, which builds on this. Every number is overridable: in code, pass a
 ``ControllerConfig(...)`` with other values (``SimConfig(controller=...)``); from the CLI,
 ``--model FILE`` (``btc sim``, ``equiv``, ``coverage``, ``compile``, ``evolve``, ``island``)
@@ -18,7 +18,7 @@ class ControllerConfig:
     v_max: float = 0.13  # m/s, top wheel speed (Table 1)
     goal_eps: float = 1e-6  # |vgoal| below this stops both wheels
     avoid_threshold: float = 0.1  # `avoiding` fires when the largest IR reading exceeds this
-    # Program memory budget for the fitness derating (spec section 4): the evolved tree's
+    # Program memory budget for the fitness derating (docs/runtime.md): the evolved tree's
     # node count, prefix excluded, against this many nodes.
     memory_budget_nodes: int = 256
 

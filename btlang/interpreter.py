@@ -1,6 +1,6 @@
 """The reference interpreter: the plain-Python meaning of a btlang tree.
 
-It ticks one robot's tree on its blackboard (spec section 2): sensor registers
+It ticks one robot's tree on its blackboard (docs/language.md): sensor registers
 in, a root status, the writable registers and the wheel speeds out, with the
 memory of ``seqm``/``selm``/``repeat`` kept across ticks. Arithmetic is numpy
 float32, operation for operation as in the Taichi backends
@@ -78,7 +78,7 @@ class TickResult:
 
 
 def motor_law(goal: Vec, cfg: ControllerConfig = DEFAULT_CONTROLLER) -> tuple[np.float32, np.float32]:
-    """Wheel speeds (left, right) in m/s from the goal vector (spec section 2).
+    """Wheel speeds (left, right) in m/s from the goal vector (docs/language.md).
 
     cos(phi) is computed as g.x / |g|; phi with ``f32math.atan2``.
     """

@@ -6,7 +6,7 @@ generators. Adding a node is one entry here plus its semantics in each backend
 (``btlang.interpreter``, ``btlang.codegen``); a test checks every backend covers
 every entry.
 
-Argument kinds (spec section 2):
+Argument kinds (docs/language.md):
 
 - ``C``  a child tree (``C+`` in a signature: one or more further children)
 - ``W``  a writable vector register
@@ -66,7 +66,7 @@ class NodeKind:
     group: str
     doc: str
     opcode: int
-    stochastic: bool = False  # carries a randomness key (spec section 2)
+    stochastic: bool = False  # carries a randomness key (docs/language.md)
     memory: bool = False  # keeps per-robot memory across ticks
     stops_on: int | None = None  # composites: the child status that ends the tick early (seq F, sel S)
     reads_target: bool = False  # a write action that reads the register it writes (mulas)

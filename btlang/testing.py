@@ -117,7 +117,7 @@ def _vec(scale: float = 3.0) -> st.SearchStrategy:
     return st.tuples(comp, comp).map(lambda v: (np.float32(v[0]), np.float32(v[1])))
 
 
-_BLUE_ANGLES = {  # the vblue a camera with these thirds lit reports (spec section 2)
+_BLUE_ANGLES = {  # the vblue a camera with these thirds lit reports (docs/language.md)
     (False, False, False): None,
     (True, False, False): 18.67,
     (False, True, False): 0.0,

@@ -1,4 +1,4 @@
-"""Robot model, arena, physics profiles and simulation settings (spec sections 3 and 4).
+"""Robot model, arena, physics profiles and simulation settings (docs/runtime.md).
 
 Every default number of the simulator lives here. ``SimConfig`` is the one value
 that selects a compiled simulator: two equal configs share one Taichi module.

@@ -1,4 +1,4 @@
-"""Fitness of a simulated run (spec section 4).
+"""Fitness of a simulated run (docs/runtime.md).
 
 f_raw = -sum_dx / (t_sim * v_max): the frisbee's x progress toward -x, relative
 to one robot driving flat out. f_evo derates trees that use more than half the

@@ -1,4 +1,4 @@
-"""Evaluation scenarios: the frisbee at the centre and robots at keyed-random poses (spec section 4).
+"""Evaluation scenarios: the frisbee at the centre and robots at keyed-random poses (docs/runtime.md).
 
 Runtime stage, host side (numpy). A scenario id fully determines the start:
 robot i's candidate positions and heading are ``rand01(seed, scenario, i,

@@ -1,9 +1,10 @@
 """Taichi initialisation: once per process, with the settings every btlang kernel assumes.
 
 Runtime stage. ``fast_math=False`` keeps float32 results identical across code
-shapes (bytecode vs specialised) and equal to numpy; ``advanced_optimization=False``
-keeps the compile time of generated code low; the CPU loop settings let fewer
-than 1024 simulations use every core (see shared notes on Taichi, sections 4-6).
+shapes (bytecode vs specialised) and equal to numpy; ``advanced_optimization`` is on
+(``BTLANG_TI_ADVANCED_OPT=0`` turns it off, which compiles faster and runs slower); the
+CPU loop settings let fewer than 1024 simulations use every core (docs/runtime.md,
+"Taichi settings").
 The offline cache lives in ``<cache>/ticache`` (``btlang.codegen.module.cache_dir``).
 Arches: ``cpu`` (the reference), ``vulkan`` and ``cuda``; an arch Taichi cannot start here is an
 error, not a silent fall-back to the CPU (docs/runtime.md, "Where it runs").

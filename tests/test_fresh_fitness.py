@@ -1,4 +1,4 @@
-"""Fresh fitness (spec section 8): held-out seed, candidates, best.bt by fresh mean, the
+"""Fresh fitness (docs/evolution.md): held-out seed, candidates, best.bt by fresh mean, the
 store's fresh_evaluations table and its migration, ``btc runs best --json``, ``btc sim
 --json`` median and 95% interval, and Ctrl-C then resume with the fresh evaluation."""
 

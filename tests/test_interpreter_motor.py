@@ -1,4 +1,4 @@
-"""The motor law (spec section 2) at its edge angles and for tiny goal vectors."""
+"""The motor law (docs/language.md) at its edge angles and for tiny goal vectors."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Fitness formulas (spec section 4) on constructed cases and on a simulated run."""
+"""Fitness formulas (docs/runtime.md) on constructed cases and on a simulated run."""
 
 from pathlib import Path
 

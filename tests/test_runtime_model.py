@@ -1,5 +1,5 @@
 """Model files (``--model FILE``): loading and validation, applying them to ``SimConfig``,
-their effect on a simulation, and how evolution keeps them (runtime.config, spec section 3)."""
+their effect on a simulation, and how evolution keeps them (runtime.config, docs/runtime.md)."""
 
 import json
 import re

@@ -1,4 +1,4 @@
-"""``btc evolve``: island-model evolution of frisbee-pushing controllers (spec section 5).
+"""``btc evolve``: island-model evolution of frisbee-pushing controllers (docs/evolution.md).
 
 Runs ``--islands`` islands in this process (all their evaluations in one simulator launch
 per generation), prints one progress line per generation, records everything in a run

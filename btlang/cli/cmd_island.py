@@ -1,6 +1,6 @@
 """``btc island``: one island of the island model in this process, migrating over ZeroMQ.
 
-Pipeline stage: distributed evolution (spec section 5). Start one ``btc island`` per
+Pipeline stage: distributed evolution (docs/evolution.md). Start one ``btc island`` per
 machine or core, each with its own ``--island`` number, binding its own address and
 naming the others as peers; every island evolves on its own, publishes its fittest after
 every generation and takes in what it heard (asynchronous, decentralised, no broker; a

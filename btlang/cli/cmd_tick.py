@@ -14,7 +14,7 @@ for more), given inline or as a path to a ``.json`` file. Keys, all optional:
 in [0, 1]) and ``blue`` (3 flags: left, centre, right camera thirds). Missing
 values are zero, except ``vup`` = [1, 0] (facing +x); when ``prox`` or ``blue``
 is given without ``vprox`` or ``vblue``, the vector is derived from it as the
-robot's sensors would (spec section 2).
+robot's sensors would (docs/language.md).
 """
 
 from __future__ import annotations

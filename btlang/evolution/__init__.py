@@ -1,4 +1,4 @@
-"""Island-model evolution of behaviour trees (spec section 5): the EA, migration, run store.
+"""Island-model evolution of behaviour trees (docs/evolution.md): the EA, migration, run store.
 
 Pipeline stage: GP operators (``btlang.gp``) breed evolved trees; the simulator
 (``runtime``) scores them; islands exchange their fittest (``transport``); every

@@ -1,4 +1,4 @@
-"""Every default of the island-model EA and the in-swarm experiment (spec section 5).
+"""Every default of the island-model EA and the in-swarm experiment (docs/evolution.md).
 
 One frozen dataclass, ``EAConfig``: the paper's numbers (population 256, elite 64,
 p_replace 0.25, p_crossover 0.5, three mutations at 0.05, tournament size 3, nine

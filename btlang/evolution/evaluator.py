@@ -1,4 +1,4 @@
-"""Fitness of evolved trees in the swarm simulator (spec sections 4 and 5).
+"""Fitness of evolved trees in the swarm simulator (docs/runtime.md, docs/evolution.md).
 
 ``SimulatorEvaluator`` is the EA's ``evaluate(trees, scenario_ids) -> f_evo`` function:
 each evolved tree runs under the fixed prefix ``(sel avoiding EVOLVED)`` on every robot

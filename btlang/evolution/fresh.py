@@ -1,4 +1,4 @@
-"""Fresh fitness: candidates of a run re-evaluated on held-out scenarios (spec section 8).
+"""Fresh fitness: candidates of a run re-evaluated on held-out scenarios (docs/evolution.md).
 
 The EA's own figure (an island's fittest mean over one or a few noisy evaluations, picked
 as the maximum of many) flatters the controllers. The fitness of a controller is its mean

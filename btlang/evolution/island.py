@@ -1,4 +1,4 @@
-"""One island of the island-model EA (spec section 5, paper section 3.6).
+"""One island of the island-model EA (docs/evolution.md, paper section 3.6).
 
 A generation of an island:
 

@@ -1,4 +1,4 @@
-"""The in-swarm experiment's "real" swarm (paper sections 3.6-3.7, spec section 5).
+"""The in-swarm experiment's "real" swarm (paper sections 3.6-3.7, docs/evolution.md).
 
 Alongside the islands, one swarm of ``robots`` robots runs in the ``reality`` physics
 profile (the stand-in for the physical arena), starting at the left end (x < -0.6 m)

@@ -1,4 +1,4 @@
-"""Deterministic evaluation scenario ids (spec section 5, reproducible runs).
+"""Deterministic evaluation scenario ids (docs/evolution.md, reproducible runs).
 
 A scenario id is a 32-bit hash of (run seed, island, generation, slot), so every
 evaluation of a run is fixed by the seed whatever the batch layout, and an unchanged

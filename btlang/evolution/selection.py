@@ -1,4 +1,4 @@
-"""Ranking, the modified tournament and "the fittest" (spec section 5).
+"""Ranking, the modified tournament and "the fittest" (docs/evolution.md).
 
 Ranking (elitism, "fittest", migration): by mean fitness, highest first; ties go to the
 individual with more evaluations, then to the smaller id, so the order is deterministic

@@ -1,4 +1,4 @@
-"""Migration transports: how islands broadcast their fittest individual (spec section 5).
+"""Migration transports: how islands broadcast their fittest individual (docs/evolution.md).
 
 Pipeline stage: after every generation an island ``publish``es a ``Migrant`` and
 ``receive``s (without blocking) everything heard from the other islands since its

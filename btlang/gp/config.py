@@ -1,4 +1,4 @@
-"""Defaults of the genetic operators (spec section 5): one place for every number.
+"""Defaults of the genetic operators (docs/evolution.md): one place for every number.
 
 The generation ranges of the parameters come from the node table
 (``btlang.nodes.GENERATE_RANGES``) and the size limit from the controller's

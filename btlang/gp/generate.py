@@ -1,4 +1,4 @@
-"""Random trees for the initial population and for new individuals (spec section 5).
+"""Random trees for the initial population and for new individuals (docs/evolution.md).
 
 Koza's two methods, typed by the node table: ``full`` puts inner nodes on every
 level above the depth limit and leaves on it; ``grow`` picks any kind until the

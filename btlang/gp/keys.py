@@ -1,7 +1,7 @@
 """Randomness keys of evolved trees: every probabilistic node a unique key.
 
 A ``prob``/``ifprob`` node draws its random number on the channel named by its
-key (spec section 2), so two nodes sharing a key would see the same numbers.
+key (docs/language.md), so two nodes sharing a key would see the same numbers.
 Crossover and mutation can bring duplicates or new key-less nodes; ``fresh_keys``
 repairs both, keeping every key that is already unique so that an unchanged
 node keeps its random stream.

@@ -1,4 +1,4 @@
-"""Genetic operators over the evolved part of a tree (spec section 5).
+"""Genetic operators over the evolved part of a tree (docs/evolution.md).
 
 Subtree crossover, parameter mutation, point mutation and subtree mutation.
 Every operator takes an explicit ``numpy.random.Generator``, returns a new tree

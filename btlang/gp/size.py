@@ -1,6 +1,6 @@
 """Program size of an evolved tree against the controller's memory budget.
 
-The fitness derating itself lives in ``runtime.fitness`` (spec section 4); this is
+The fitness derating itself lives in ``runtime.fitness`` (docs/runtime.md); this is
 the fraction of the budget an evolved tree (prefix excluded) leaves free.
 """
 

@@ -1,6 +1,6 @@
 """Static analyses of behaviour trees, used by the reducer's guards (analysis stage).
 
-Every answer is a sound over-approximation under the contract (spec section 2):
+Every answer is a sound over-approximation under the contract (docs/language.md):
 
 - ``statuses(t)``: the statuses ``t`` can return on some tick, in some state;
 - ``writes(t)`` / ``reads(t)``: the registers ``t`` may write / read (a node

@@ -1,6 +1,6 @@
 """Trajectory equivalence: the check that a reduction changed nothing (analysis stage).
 
-Spec section 6: run two trees with the same robots, seconds and seeds, log the
+As docs/reducer.md defines it: run two trees with the same robots, seconds and seeds, log the
 poses of all objects and every sensor input and actuator output at every tick
 (``runtime.trajlog.TrajectoryLog``), and report identical or the first
 divergence. Values compare exactly, except that +0 equals -0 (no observer in

@@ -3,7 +3,7 @@
 Each ``Rule`` is a named law: a pattern, a replacement (a pattern, or a small
 function where the result is computed) and an optional guard calling
 ``btlang.reducer.analysis``. Each is sound for every behaviour the contract
-allows (spec section 2): running children, memory across ticks (nodes are never
+allows (docs/language.md): running children, memory across ticks (nodes are never
 halted), persistent registers that start at zero, counter-based random numbers
 keyed by a node's own key (a rule never changes a key; dropping a probabilistic
 node shifts nobody else's numbers), register saturation at +-1e6.
