@@ -140,13 +140,16 @@ def profile(name: str) -> PhysicsProfile:
         raise BtlangError(f"unknown physics profile {name!r} (choose from {', '.join(PROFILES)})") from None
 
 
+MAX_ROBOTS = 16  # the largest swarm a simulator module is built for (the paper's scaling study: 1..16)
+
+
 @dataclass(frozen=True)
 class Limits:
     """Sizes of the preallocated bytecode fields (changing them recompiles)."""
 
     max_nodes: int = 320  # nodes per tree, prefix included (evolved trees: 256 + 2)
     max_memory_nodes: int = 320  # seqm/selm/repeat nodes per tree (= max_nodes: no valid tree is refused)
-    max_robots: int = 16
+    max_robots: int = MAX_ROBOTS
 
 
 STARTS = ("random", "left", "mixed")  # runtime.scenario.initial_poses

@@ -14,7 +14,7 @@ import numpy as np
 
 from btlang.ast import Node
 from btlang.interpreter import Sensors
-from runtime.config import Limits, SimConfig
+from runtime.config import MAX_ROBOTS, Limits, SimConfig
 from runtime.simulator import Simulator
 
 
@@ -51,7 +51,8 @@ def run_histories(
     n = len(trees)
     assert n == len(histories) and n <= slots
     sims = list(range(n)) if sims is None else list(sims)
-    sim = Simulator(SimConfig(robots=1, limits=Limits(max_robots=16)), max_sims=slots, backend=backend)
+    config = SimConfig(robots=1, limits=Limits(max_robots=MAX_ROBOTS))
+    sim = Simulator(config, max_sims=slots, backend=backend)
     sim.reset(np.asarray(sims, np.uint32), seed)
     sim.load(trees, np.arange(n))
     mod = sim.mod

@@ -16,7 +16,7 @@ from btlang import __version__
 from btlang.cli.outputs import guard_output, write_text_atomic
 from btlang.errors import UsageError
 from btlang.parser import parse_file
-from runtime.config import PROFILES, SimConfig, load_model
+from runtime.config import MAX_ROBOTS, PROFILES, SimConfig, load_model
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -50,8 +50,8 @@ def run(args: argparse.Namespace) -> int:
     if args.output:
         guard_output(args.output, [args.file, args.model])
     tree = parse_file(args.file).root
-    if not 1 <= args.robots <= 16 or args.sims < 1:
-        raise UsageError("--robots must be 1..16 and --sims at least 1")
+    if not 1 <= args.robots <= MAX_ROBOTS or args.sims < 1:
+        raise UsageError(f"--robots must be 1..{MAX_ROBOTS} and --sims at least 1")
     model = load_model(args.model) if args.model else None
     config = SimConfig(robots=args.robots, profile=args.profile).with_model(model)
     src = source_for(tree, config, args.sims, args.file, args.model)

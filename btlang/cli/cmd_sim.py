@@ -23,7 +23,7 @@ from btlang.cli.arguments import duration, positive_int
 from btlang.errors import BtlangError, UsageError
 from btlang.parser import parse_file
 from btlang.stats import mean_ci95
-from runtime.config import PROFILES, STARTS, SimConfig, load_model, randomised
+from runtime.config import MAX_ROBOTS, PROFILES, STARTS, SimConfig, load_model, randomised
 from runtime.taichi_env import ARCHES
 
 
@@ -81,8 +81,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     tree = parse_file(args.file).root
-    if args.robots > 16:
-        raise UsageError("--robots must be 1..16")
+    if args.robots > MAX_ROBOTS:
+        raise UsageError(f"--robots must be 1..{MAX_ROBOTS}")
     model = load_model(args.model) if args.model else None
     if args.randomise:
         model = randomised(model)

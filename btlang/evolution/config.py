@@ -18,6 +18,7 @@ from dataclasses import asdict, dataclass, field, fields, replace
 
 from btlang.config import DEFAULT_CONTROLLER
 from btlang.errors import BtlangError
+from runtime.config import MAX_ROBOTS
 
 # Island numbers are 0..MAX_ISLAND: an id is island * 10**9 + serial and must fit in SQLite's
 # 64-bit integers, and a migrant from a higher island is refused on the wire.
@@ -126,7 +127,7 @@ class EAConfig:
                                           "with the two of the prefix)"),
             (self.budget >= 1, "budget must be at least 1"),
             (0.0 <= self.lcb_z <= 10.0, "lcb_z must be in [0, 10]"),
-            (1 <= self.robots <= 16, "robots must be in 1..16"),
+            (1 <= self.robots <= MAX_ROBOTS, f"robots must be in 1..{MAX_ROBOTS}"),
             (0 <= self.seed < 2**32, "seed must be in 0..2**32-1"),
             (math.isfinite(self.seconds) and self.seconds >= 0.1,
              "seconds must be a finite number, at least one control step (0.1 s)"),
