@@ -99,7 +99,7 @@ class Program:
     root: Node
 
 
-def make(op: str, *args, key: int | None = None) -> Node:
+def make(op: str, *args: Node | str | float | int, key: int | None = None) -> Node:
     """Convenience constructor: ``make("seq", make("bfront"), make("success"))``."""
     return Node(op, tuple(args), key)
 

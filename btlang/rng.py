@@ -41,7 +41,7 @@ def rand01(seed: int, sim: int, robot: int, tick: int, channel: int) -> np.float
     return np.float32((hash_key(seed, sim, robot, tick, channel) >> 8) * (1.0 / 16777216.0))
 
 
-def pcg_np(v: np.ndarray) -> np.ndarray:
+def pcg_np(v: int | np.ndarray) -> np.ndarray:
     """Vectorised ``pcg`` over an integer array (result dtype uint64, values < 2**32)."""
     v = np.asarray(v).astype(np.uint64) & np.uint64(MASK32)
     s = (v * np.uint64(747796405) + np.uint64(2891336453)) & np.uint64(MASK32)
@@ -49,7 +49,10 @@ def pcg_np(v: np.ndarray) -> np.ndarray:
     return ((w >> np.uint64(22)) ^ w) & np.uint64(MASK32)
 
 
-def hash_key_np(seed, sim, robot, tick, channel) -> np.ndarray:
+def hash_key_np(
+    seed: int | np.ndarray, sim: int | np.ndarray, robot: int | np.ndarray, tick: int | np.ndarray,
+    channel: int | np.ndarray,
+) -> np.ndarray:
     """Vectorised ``hash_key``; arguments (taken modulo 2**32) broadcast against each other;
     dtype uint64, values < 2**32."""
     m = np.uint64(MASK32)
@@ -59,7 +62,10 @@ def hash_key_np(seed, sim, robot, tick, channel) -> np.ndarray:
     return h
 
 
-def rand01_np(seed, sim, robot, tick, channel) -> np.ndarray:
+def rand01_np(
+    seed: int | np.ndarray, sim: int | np.ndarray, robot: int | np.ndarray, tick: int | np.ndarray,
+    channel: int | np.ndarray,
+) -> np.ndarray:
     """Vectorised ``rand01``; arguments broadcast against each other."""
     h = hash_key_np(seed, sim, robot, tick, channel)
     return ((h >> np.uint64(8)).astype(np.float64) * (1.0 / 16777216.0)).astype(np.float32)

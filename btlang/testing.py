@@ -140,7 +140,7 @@ def blue_vector(blue: tuple[bool, bool, bool]) -> tuple[np.float32, np.float32]:
 
 
 @st.composite
-def sensors(draw) -> Sensors:
+def sensors(draw: st.DrawFn) -> Sensors:
     """Consistent sensor inputs: vblue agrees with the camera thirds, vprox with
     the IR readings' direction; other vectors free."""
     blue = draw(st.tuples(st.booleans(), st.booleans(), st.booleans()))

@@ -8,19 +8,30 @@ prefix excluded) and penalises runs where the frisbee never moved.
 
 from __future__ import annotations
 
+from typing import overload
+
 import numpy as np
 
 from btlang.config import DEFAULT_CONTROLLER
 
 
-def raw_fitness(sum_dx, t_sim: float, v_max: float = DEFAULT_CONTROLLER.v_max):
+@overload
+def raw_fitness(sum_dx: float, t_sim: float, v_max: float = ...) -> float: ...
+@overload
+def raw_fitness(sum_dx: np.ndarray, t_sim: float, v_max: float = ...) -> np.ndarray: ...
+def raw_fitness(
+    sum_dx: float | np.ndarray, t_sim: float, v_max: float = DEFAULT_CONTROLLER.v_max
+) -> float | np.ndarray:
     """f_raw = -sum_dx / (t_sim * v_max); float or ndarray like ``sum_dx``."""
     if np.ndim(sum_dx) == 0:
         return -float(sum_dx) / (t_sim * v_max) + 0.0  # + 0.0: no negative zero
     return -np.asarray(sum_dx, dtype=np.float64) / (t_sim * v_max) + 0.0
 
 
-def evo_fitness(f_raw, sum_dx, evolved_node_count, budget: int = DEFAULT_CONTROLLER.memory_budget_nodes):
+def evo_fitness(
+    f_raw: float | np.ndarray, sum_dx: float | np.ndarray, evolved_node_count: int | np.ndarray,
+    budget: int = DEFAULT_CONTROLLER.memory_budget_nodes,
+) -> float | np.ndarray:
     """f_evo = r_derate * (f_raw - k_penalty).
 
     k_penalty = 1 where sum_dx == 0; r_memfree = 1 - evolved_node_count / budget;

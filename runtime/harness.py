@@ -27,7 +27,9 @@ class HarnessTick:
     acting: int
 
 
-def _sensor_arrays(histories: list[list[Sensors]], t: int, slots: int):
+def _sensor_arrays(
+    histories: list[list[Sensors]], t: int, slots: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     sens = np.zeros((slots, 1, 4, 2), np.float32)
     prox = np.zeros((slots, 1, 8), np.float32)
     blue = np.zeros((slots, 1), np.int32)

@@ -10,16 +10,21 @@ left when ``rand01(seed, scenario, 0, 0, CH_START) < 0.5`` (half of them on aver
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from btlang.errors import BtlangError
 from btlang.rng import rand01_np
 
+if TYPE_CHECKING:
+    from runtime.config import SimConfig
+
 CH_X, CH_Y, CH_HEADING, CH_START = 100, 101, 102, 103
 MAX_ATTEMPTS = 200
 
 
-def initial_poses(config, scenarios: np.ndarray, seed: int) -> np.ndarray:
+def initial_poses(config: SimConfig, scenarios: np.ndarray, seed: int) -> np.ndarray:
     """float32 [S, R, 3] poses (x, y, theta); the frisbee starts at (0, 0)."""
     scen = np.asarray(scenarios, dtype=np.uint64).reshape(-1)
     n_s, n_r = len(scen), config.robots

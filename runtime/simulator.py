@@ -47,7 +47,9 @@ class EvalResult:
     seconds: float = 0.0  # simulated time
 
 
-def _get_module(config: SimConfig, max_sims: int, max_trees: int, count_ticks: bool, controller: str):
+def _get_module(
+    config: SimConfig, max_sims: int, max_trees: int, count_ticks: bool, controller: str
+) -> object:
     key = (config.compile_key(), max_sims, max_trees, count_ticks, controller)
     mod = _MODULES.get(key)
     if mod is None:

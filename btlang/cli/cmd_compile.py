@@ -13,6 +13,7 @@ import argparse
 import sys
 
 from btlang import __version__
+from btlang.ast import Node
 from btlang.cli.outputs import guard_output, write_text_atomic
 from btlang.errors import UsageError
 from btlang.parser import parse_file
@@ -29,7 +30,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="a JSON model file overriding robot, arena, controller and physics numbers")
 
 
-def source_for(tree, config: SimConfig, sims: int, origin: str, model_file: str | None = None) -> str:
+def source_for(tree: Node, config: SimConfig, sims: int, origin: str, model_file: str | None = None) -> str:
     from btlang.codegen import specialised
     from btlang.parser import to_text
     from runtime.world import world_source

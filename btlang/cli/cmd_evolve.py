@@ -34,6 +34,7 @@ import sys
 import time
 from datetime import datetime
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from btlang.cli.evolution_options import (
     DEFAULTS,
@@ -52,6 +53,12 @@ from btlang.errors import BtlangError, UsageError
 from btlang.evolution.config import EAConfig
 from btlang.evolution.individual import Individual
 from btlang.reducer import reduce_tree
+
+if TYPE_CHECKING:
+    from btlang.ast import Node
+    from btlang.evolution.fresh import FreshResult
+    from btlang.evolution.run import Evolution, GenerationSummary
+    from btlang.evolution.transport import ZmqTransport
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -126,7 +133,7 @@ def _network(args: argparse.Namespace, saved: dict | None) -> dict | None:
     return {"bind": bind, "peers": peers, "pace": pace, "keys": keys}
 
 
-def _open_link(network: dict | None):
+def _open_link(network: dict | None) -> ZmqTransport | None:
     """The ZeroMQ transport of a networked run (island -1: the bridge), or None."""
     if network is None:
         return None
@@ -157,7 +164,7 @@ def _clear_unbegun(out: Path) -> None:
         (out / name).unlink(missing_ok=True)
 
 
-def _progress_line(evo, summary) -> str:
+def _progress_line(evo: Evolution, summary: GenerationSummary) -> str:
     total = evo.config.total_generations
     bests = summary.best
     text = (f"gen {summary.generation + 1:>3}/{total}  t={summary.experiment_time:6.1f}s  "
@@ -180,7 +187,7 @@ def _header(ind: Individual, what: str) -> str:
             f"evaluations) {ind.mean:.4f}, 95% lower bound {ind.lcb95:.4f}; no fresh evaluation\n")
 
 
-def _fresh_header(r, what: str) -> str:
+def _fresh_header(r: FreshResult, what: str) -> str:
     ea = "-" if r.ea_fitness is None else f"{r.ea_fitness:.4f}"
     return (f"; {what}: individual {r.id} ({r.source}), best by fresh fitness: mean f_raw {r.mean:+.4f} "
             f"± {r.ci95:.4f} (95%) over {r.n} held-out runs, seed {r.seed}, start {r.start}, "
@@ -189,7 +196,8 @@ def _fresh_header(r, what: str) -> str:
             f"over {r.ea_n_evals} EA evaluations\n")
 
 
-def write_results(evo, out: Path, fresh=None) -> tuple[Individual, Path, Path, str]:
+def write_results(evo: Evolution, out: Path,
+                  fresh: FreshResult | None = None) -> tuple[Individual, Path, Path, str]:
     """DIR/best.bt and DIR/best.reduced.bt; returns (EA fittest, paths, how it was reduced).
     ``fresh``: the best ``FreshResult`` (btlang.evolution.fresh); its tree is written then,
     else the EA's fittest (highest 95% lower bound)."""
@@ -216,13 +224,14 @@ def write_results(evo, out: Path, fresh=None) -> tuple[Individual, Path, Path, s
     return best, best_path, reduced_path, how
 
 
-def tree_text_pretty(tree) -> str:
+def tree_text_pretty(tree: Node) -> str:
     from btlang.parser import to_text
 
     return to_text(tree)
 
 
-def _summary(evo, best: Individual, out: Path, paths: tuple[Path, Path], how: str, fresh=None) -> str:
+def _summary(evo: Evolution, best: Individual, out: Path, paths: tuple[Path, Path], how: str,
+             fresh: FreshResult | None = None) -> str:
     from btlang.ast import node_count
 
     lines = ["", "island  EA fittest id  evals    EA fitness  population mean"]
@@ -255,7 +264,7 @@ def _summary(evo, best: Individual, out: Path, paths: tuple[Path, Path], how: st
     return "\n".join(lines)
 
 
-def _fresh(out: Path, n: int, quiet: bool):
+def _fresh(out: Path, n: int, quiet: bool) -> FreshResult | None:
     """The fresh evaluation of the run in ``out`` (recorded in its store), or None when
     ``n`` is 0 or it is abandoned with Ctrl-C (then best.bt is the EA fittest)."""
     from btlang.evolution.fresh import fresh_evaluate
@@ -347,7 +356,7 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     warned: set[int] = set()
 
-    def progress(summary) -> None:
+    def progress(summary: GenerationSummary) -> None:
         if not args.quiet:
             print(_progress_line(evo, summary), flush=True)
         clashes = evo.clashes - warned

@@ -18,6 +18,7 @@ import argparse
 import sys
 from datetime import datetime
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from btlang.cli.evolution_options import (
     add_keys_option,
@@ -34,7 +35,10 @@ from btlang.cli.evolution_options import (
 from btlang.errors import BtlangError, UsageError
 from btlang.evolution import run as evolution_run
 from btlang.evolution.config import EAConfig
-from btlang.evolution.run import CHECKPOINT, Evolution, saved_network
+from btlang.evolution.run import CHECKPOINT, Evolution, GenerationSummary, saved_network
+
+if TYPE_CHECKING:
+    from btlang.evolution.store import RunStore
 
 DEFAULT_PACE_S = 0.0  # minimum wall seconds per generation (0: as fast as the simulator goes)
 
@@ -68,7 +72,7 @@ def _config(args: argparse.Namespace, index: int) -> EAConfig:
         return base_config(args).with_overrides(islands=1, island_offset=index, real_swarm=False, **overrides)
 
 
-def _progress_line(evo: Evolution, summary) -> str:
+def _progress_line(evo: Evolution, summary: GenerationSummary) -> str:
     island = evo.islands[0]
     heard = sum(len(q) for q in island.heard.values())
     return (f"island {island.index} gen {summary.generation + 1:>3}/{evo.config.total_generations}  "
@@ -78,7 +82,7 @@ def _progress_line(evo: Evolution, summary) -> str:
             + (f"  rejected {summary.rejected} migrants" if summary.rejected else ""))
 
 
-def _resume(args: argparse.Namespace, index: int) -> tuple[Evolution, object, Path]:
+def _resume(args: argparse.Namespace, index: int) -> tuple[Evolution, RunStore, Path]:
     from btlang.evolution.store import RunStore
 
     if args.out and Path(args.out) != Path(args.resume):
@@ -112,7 +116,7 @@ def _resume(args: argparse.Namespace, index: int) -> tuple[Evolution, object, Pa
     return evo, store, directory
 
 
-def _start(args: argparse.Namespace, index: int) -> tuple[Evolution, object, Path]:
+def _start(args: argparse.Namespace, index: int) -> tuple[Evolution, RunStore, Path]:
     """A new island: the store is created only once the simulator has compiled, so a failed
     start leaves nothing behind."""
     from btlang.evolution.store import RunStore
@@ -160,7 +164,7 @@ def run(args: argparse.Namespace) -> int:
     index = 0 if args.island is None else args.island
     evo, store, directory = _resume(args, index) if args.resume else _start(args, index)
 
-    def progress(summary) -> None:
+    def progress(summary: GenerationSummary) -> None:
         if not args.quiet:
             print(_progress_line(evo, summary), flush=True)
 

@@ -9,12 +9,16 @@ from __future__ import annotations
 
 import argparse
 import os
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from btlang.cli.outputs import guard_output
 from btlang.errors import BtlangError
 from btlang.files import atomic_file
+
+if TYPE_CHECKING:
+    from runtime.trajlog import TrajectoryLog
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -23,7 +27,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--dpi", type=int, default=120)
 
 
-def _node_labels(log) -> dict[int, str]:
+def _node_labels(log: TrajectoryLog) -> dict[int, str]:
     text = log.meta.get("tree")
     if not text:
         return {}
@@ -37,7 +41,7 @@ def _node_labels(log) -> dict[int, str]:
     return {i: to_text(n, width=1000).replace("\n", " ")[:40] for i, n in enumerate(nodes) if not n.children}
 
 
-def render(log, path: str, dpi: int = 120) -> None:
+def render(log: TrajectoryLog, path: str, dpi: int = 120) -> None:
     import matplotlib
 
     matplotlib.use("Agg")

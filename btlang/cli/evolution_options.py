@@ -12,11 +12,18 @@ import signal
 import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from types import FrameType
+from typing import TYPE_CHECKING
 
 from btlang.cli.arguments import duration, positive_float
 from btlang.errors import BtlangError, UsageError, shown
 from btlang.evolution.config import EA_PRESETS, RANKINGS, STARTS, EAConfig
 from runtime.taichi_env import ARCHES
+
+if TYPE_CHECKING:
+    from btlang.evolution.run import Evolution, GenerationSummary
+    from btlang.evolution.store import RunStore
+    from btlang.evolution.transport import ZmqTransport
 
 DEFAULTS = EAConfig.preset("default")
 
@@ -141,14 +148,15 @@ class Stopper:
         self.message = message
         self.requested = False
 
-    def __call__(self, signum, frame) -> None:
+    def __call__(self, signum: int, frame: FrameType | None) -> None:
         if self.requested and signum == signal.SIGINT:
             raise KeyboardInterrupt
         self.requested = True
         print(f"\n{self.message}", file=sys.stderr)
 
 
-def run_until_stopped(evo, store, progress: Callable[[object], None], command: str) -> str:
+def run_until_stopped(evo: Evolution, store: RunStore, progress: Callable[[GenerationSummary], None],
+                      command: str) -> str:
     """Step ``evo`` (a ``btlang.evolution.run.Evolution``) to its end, or until Ctrl-C or SIGTERM
     asks it to stop after the generation in progress (a second Ctrl-C abandons that generation);
     then close its link and ``store`` with the run's status, which is returned: "finished",
@@ -196,7 +204,7 @@ def check_addresses(bind: str | None, peers: list[str]) -> None:
             endpoint(address)
 
 
-def open_transport(network: dict, island: int, command: str):
+def open_transport(network: dict, island: int, command: str) -> ZmqTransport:
     """The ZeroMQ transport of a networked run: authenticated with the swarm's keys when
     ``network["keys"]`` names them, else open, with a warning saying so."""
     from btlang.evolution.transport import ZmqTransport, load_keys

@@ -13,6 +13,7 @@ import argparse
 import importlib
 import os
 import sys
+from typing import NoReturn
 
 from btlang import __version__
 from btlang.errors import BtlangError, UsageError, shown
@@ -37,7 +38,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # type: ignore[override]
+    def error(self, message: str) -> NoReturn:
         self.print_usage(sys.stderr)
         print(f"btc: error: {shown(message)}", file=sys.stderr)
         raise SystemExit(2)

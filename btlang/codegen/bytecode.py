@@ -227,7 +227,9 @@ def _plan(op: str) -> _KindPlan:
                      any(c in COMPONENT_KINDS or c in ("W", "V") for c in kind.params))
 
 
-def _encode(tree: Node, max_nodes: int, max_mem: int):
+def _encode(
+    tree: Node, max_nodes: int, max_mem: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """One tree's rows: nodes in preorder, each naming its parent, first child and next
     sibling by preorder index (-1: none)."""
     n = node_count(tree)

@@ -10,6 +10,8 @@ on the tree index with flat ``if`` blocks.
 
 from __future__ import annotations
 
+import numpy as np
+
 from btlang import f32math as fm
 from btlang.ast import Node, flatten
 from btlang.errors import BtlangError
@@ -18,7 +20,7 @@ from btlang.nodes import NODES, REGISTERS, STATUS_WORDS, split_component
 ARGS = "s, r, seed, tick"
 
 
-def _f(x) -> str:
+def _f(x: float | np.float32) -> str:
     return repr(float(fm.f32(x)))
 
 

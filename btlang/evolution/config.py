@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field, fields, replace
+from typing import Any
 
 from btlang.config import DEFAULT_CONTROLLER
 from btlang.errors import BtlangError
@@ -197,12 +198,12 @@ class EAConfig:
         return cls(**{k: v for k, v in data.items() if k in known})
 
     @classmethod
-    def preset(cls, name: str, **changes) -> EAConfig:
+    def preset(cls, name: str, **changes: Any) -> EAConfig:
         """The named preset (``EA_PRESETS``) with ``changes`` on top (``None`` values ignored)."""
         if name not in EA_PRESETS:
             raise BtlangError(f"unknown EA {name!r}; choose one of {', '.join(EA_PRESETS)}")
         return cls(ea=name, **EA_PRESETS[name]).with_overrides(**changes)
 
-    def with_overrides(self, **changes) -> EAConfig:
+    def with_overrides(self, **changes: Any) -> EAConfig:
         """A copy with the given fields changed; ``None`` values are ignored."""
         return replace(self, **{k: v for k, v in changes.items() if v is not None})

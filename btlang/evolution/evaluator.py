@@ -14,14 +14,19 @@ and physics numbers are ``config.model``'s (``SimConfig.with_model``; empty: the
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Iterator
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from btlang.ast import Node, node_count, with_prefix
 from btlang.evolution.config import EAConfig
 
+if TYPE_CHECKING:
+    from runtime.simulator import Simulator
 
-def batches(trees: list[Node], max_sims: int, max_trees: int):
+
+def batches(trees: list[Node], max_sims: int, max_trees: int) -> Iterator[tuple[int, int]]:
     """(lo, hi) slices of ``trees`` in order, each at most ``max_sims`` long with at most
     ``max_trees`` distinct trees (what one simulator launch holds)."""
     lo = 0
@@ -35,7 +40,7 @@ def batches(trees: list[Node], max_sims: int, max_trees: int):
         lo = hi
 
 
-def run_simulator(config: EAConfig, max_sims: int, start: str):
+def run_simulator(config: EAConfig, max_sims: int, start: str) -> Simulator:
     """A ``Simulator`` with the run's robots, seconds, profile, model, backend and arch, for
     ``max_sims`` simulations of at most ``islands * pop`` distinct trees (a generation never
     holds more, whatever the evaluations per individual). The EA's evaluator and the fresh step
@@ -72,7 +77,10 @@ class SimulatorEvaluator:
             out[lo:hi] = self._batch(trees[lo:hi], scenarios[lo:hi], evo_fitness)
         return out
 
-    def _batch(self, trees: list[Node], scenarios: np.ndarray, evo_fitness) -> np.ndarray:
+    def _batch(
+        self, trees: list[Node], scenarios: np.ndarray,
+        evo_fitness: Callable[[np.ndarray, np.ndarray, np.ndarray, int], float | np.ndarray],
+    ) -> np.ndarray:
         unique: dict[Node, int] = {}
         tree_of_sim = np.array([unique.setdefault(t, len(unique)) for t in trees], dtype=np.int32)
         full = [with_prefix(t) for t in unique]

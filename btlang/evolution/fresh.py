@@ -36,6 +36,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -45,6 +46,9 @@ from btlang.evolution.config import EAConfig
 from btlang.evolution.individual import lower_confidence
 from btlang.rng import hash_key
 from btlang.stats import mean_ci95
+
+if TYPE_CHECKING:
+    from btlang.evolution.store import RunStore
 
 FRESH_CHANNEL = 0xF4E5  # hash channel of the fresh-evaluation seed (the EA's: 0x5CE0, 0x5CE1)
 DEFAULT_N = 256  # held-out scenarios per candidate (1000 for published figures)
@@ -94,7 +98,7 @@ class FreshResult:
 
     @classmethod
     def from_row(cls, row: dict) -> FreshResult:
-        def f(x):
+        def f(x: float | None) -> float:
             return float("nan") if x is None else float(x)
 
         return cls(int(row["individual_id"]), row["tree"], row["source"], row["ea_fitness"],
@@ -119,7 +123,7 @@ class FreshResult:
         return f"EA fitness {self.ea_fitness:+.4f} over {self.ea_n_evals} evaluations"
 
 
-def candidates(store, config: EAConfig) -> list[Candidate]:
+def candidates(store: RunStore, config: EAConfig) -> list[Candidate]:
     """The run's candidates (see the module docstring), deduplicated by tree."""
     elites: list[Candidate] = []
     for island in store.island_ids():
@@ -195,8 +199,8 @@ def evaluate_candidates(cands: list[Candidate], config: EAConfig, n: int = DEFAU
     return results
 
 
-def fresh_evaluate(store, config: EAConfig | None = None, n: int = DEFAULT_N, *, start: str = "random",
-                   simulate: Simulate | None = None, record: bool = True,
+def fresh_evaluate(store: RunStore, config: EAConfig | None = None, n: int = DEFAULT_N, *,
+                   start: str = "random", simulate: Simulate | None = None, record: bool = True,
                    finalists: int = FINALISTS, screen: int = SCREEN) -> list[FreshResult]:
     """Evaluate the run's candidates afresh and (``record``) store them; returns the results of
     the full evaluation, best fresh mean first. ``config`` defaults to the store's.
@@ -226,6 +230,6 @@ def ranked(results: list[FreshResult]) -> list[FreshResult]:
     return sorted(results, key=lambda r: -r.mean if math.isfinite(r.mean) else math.inf)
 
 
-def stored(store) -> list[FreshResult]:
+def stored(store: RunStore) -> list[FreshResult]:
     """The store's newest fresh evaluation, best first ([] if none)."""
     return [FreshResult.from_row(r) for r in store.fresh()]

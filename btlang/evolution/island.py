@@ -27,7 +27,7 @@ from __future__ import annotations
 from collections import Counter, deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -45,6 +45,9 @@ from btlang.evolution.operators import Operators, gp_operators
 from btlang.evolution.scenarios import scenario_ids
 from btlang.evolution.selection import fittest, ranked, tournament
 from btlang.gp.validate import check_tree
+
+if TYPE_CHECKING:
+    from btlang.evolution.transport import Migrant, Transport
 
 Evaluate = Callable[[list[Node], np.ndarray], np.ndarray]
 
@@ -72,12 +75,12 @@ class GenerationReport:
 
 
 class Island:
-    def __init__(self, index: int, config: EAConfig, rng: np.random.Generator | None = None,
-                 operators: Operators | None = None, seed: int | None = None):
+    def __init__(self, index: int, config: EAConfig, operators: Operators | None = None,
+                 seed: int | None = None):
         self.index = index
         self.config = config
         self.seed = config.seed if seed is None else seed
-        self.rng = rng if rng is not None else np.random.default_rng([self.seed, index])
+        self.rng = np.random.default_rng([self.seed, index])  # the island's own generator (checkpointed)
         self.ops = operators if operators is not None else gp_operators(config)
         self.generation = 0  # the generation the current population is (to be) evaluated in
         self.serial = 0
@@ -140,7 +143,7 @@ class Island:
         self._evaluated_best = self.fittest()
 
     # --- 2. broadcast and hear ------------------------------------------------------------
-    def broadcast(self):
+    def broadcast(self) -> Migrant:
         """The fittest individual as a ``Migrant`` (what this island publishes)."""
         from btlang.evolution.transport import Migrant
 
@@ -177,7 +180,7 @@ class Island:
                 latest[int(m.id)] = m  # a later copy carries more evaluations
         present = {tree_text(ind.tree) for ind in self.population}
         chosen: list = []
-        def fitness(m) -> float:  # the island's ranking: mean, or the 95% lower bound
+        def fitness(m: Migrant) -> float:  # the island's ranking: mean, or the 95% lower bound
             if self.config.rank == "lcb":
                 return lower_confidence(int(m.n_evals), float(m.mean), float(m.var), self.config.lcb_z)
             return float(m.mean)
@@ -249,7 +252,7 @@ class Island:
         return self._new(ops.fresh_keys(tree), parents, "+".join(tags))
 
     # --- stand-alone generation -------------------------------------------------------------
-    def step(self, evaluate: Evaluate, transport=None) -> GenerationReport:
+    def step(self, evaluate: Evaluate, transport: Transport | None = None) -> GenerationReport:
         """One whole generation: evaluate, rank, broadcast/hear, migrate, report, breed."""
         if not self.population:
             self.initialise()

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -25,6 +26,9 @@ from btlang.ast import Node, with_prefix
 from btlang.evolution.config import EAConfig
 from btlang.evolution.scenarios import real_scenario_id
 from btlang.parser import parse
+
+if TYPE_CHECKING:
+    from runtime.trajlog import TrajectoryLog
 
 
 @dataclass
@@ -57,7 +61,7 @@ def segment_starts(config: EAConfig) -> list[float]:
     return starts
 
 
-def frisbee_sum_dx(log) -> float:
+def frisbee_sum_dx(log: TrajectoryLog) -> float:
     """The frisbee's x progress over a trajectory log, relocation jumps excluded (the
     simulator's own sum when the log carries it)."""
     if "sum_dx" in getattr(log, "meta", {}):

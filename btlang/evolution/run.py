@@ -31,6 +31,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -43,6 +44,9 @@ from btlang.evolution.realswarm import RealSwarm, Segment, segment_starts
 from btlang.evolution.selection import overall_fittest
 from btlang.evolution.transport import Transport
 from btlang.files import atomic_write
+
+if TYPE_CHECKING:
+    from btlang.evolution.store import RunStore
 
 CHECKPOINT = "checkpoint.json"
 CHECKPOINT_FORMAT = 1
@@ -118,8 +122,9 @@ class Evolution:
     ``close()`` closes it. ``network``: what the checkpoint keeps about that link
     (``{"bind", "peers", "pace"}``) so that ``btc evolve --resume`` reconnects."""
 
-    def __init__(self, config: EAConfig, evaluate: Evaluate, islands: list[Island], *, out_dir=None,
-                 store=None, real_swarm: RealSwarm | None = None, generation: int = 0,
+    def __init__(self, config: EAConfig, evaluate: Evaluate, islands: list[Island], *,
+                 out_dir: str | Path | None = None, store: RunStore | None = None,
+                 real_swarm: RealSwarm | None = None, generation: int = 0,
                  history: list[GenerationSummary] | None = None, link: Transport | None = None,
                  network: dict | None = None):
         from btlang.evolution.transport import HubBridge, InProcessHub, InProcessTransport
@@ -140,7 +145,8 @@ class Evolution:
 
     # --- construction -----------------------------------------------------------------
     @classmethod
-    def new(cls, config: EAConfig, evaluate: Evaluate | None = None, *, out_dir=None, store=None,
+    def new(cls, config: EAConfig, evaluate: Evaluate | None = None, *, out_dir: str | Path | None = None,
+            store: RunStore | None = None,
             operators: Operators | None = None, link: Transport | None = None,
             network: dict | None = None, host: str | None = None) -> Evolution:
         first = config.island_offset
@@ -159,9 +165,9 @@ class Evolution:
         return evo
 
     @classmethod
-    def resume(cls, out_dir, evaluate: Evaluate | None = None, *, store=None,
+    def resume(cls, out_dir: str | Path, evaluate: Evaluate | None = None, *, store: RunStore | None = None,
                operators: Operators | None = None, link: Transport | None = None,
-               network: dict | None = None, **overrides) -> Evolution:
+               network: dict | None = None, **overrides: object) -> Evolution:
         """Continue the run checkpointed in ``out_dir``; ``overrides`` may only change how long it runs.
         ``link``/``network`` as for the constructor (``saved_network(out_dir)`` reads the
         checkpoint's; the caller opens the link)."""
@@ -351,7 +357,7 @@ def _island_checkpoint_upgraded(state: dict) -> dict:
             "network": state.get("network")}
 
 
-def saved_network(out_dir) -> dict | None:
+def saved_network(out_dir: str | Path) -> dict | None:
     """The network settings (``bind``, ``peers``, ``pace``) kept in ``out_dir``'s checkpoint, or None."""
     try:
         state = json.loads((Path(out_dir) / CHECKPOINT).read_text(encoding="utf-8"))
@@ -391,7 +397,7 @@ def default_evaluator(config: EAConfig) -> Evaluate:
     return SimulatorEvaluator(config, max_sims=config.batch)
 
 
-def _real_swarm(config: EAConfig, store) -> RealSwarm | None:
+def _real_swarm(config: EAConfig, store: RunStore | None) -> RealSwarm | None:
     if not config.real_swarm:
         return None
     log_dir = store.logs_dir if store is not None else None

@@ -23,10 +23,13 @@ import uuid
 from collections import Counter, deque
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 from btlang.errors import BtlangError
 from btlang.evolution.config import MAX_ISLAND
+
+if TYPE_CHECKING:
+    from btlang.ast import Node
 
 MESSAGE_KIND = "btlang.migrant"
 MESSAGE_VERSION = 1
@@ -167,7 +170,7 @@ class Migrant:
         )
 
 
-def checked_tree(migrant: Migrant, size_limit: int):
+def checked_tree(migrant: Migrant, size_limit: int) -> Node:
     """The evolved tree a migrant carries, or a ``MigrantRejected``: it must parse, be written
     in the canonical one-line form that islands broadcast (so no defines, and the duplicate
     check sees every tree once), and be a valid evolved tree within ``size_limit`` nodes."""

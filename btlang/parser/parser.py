@@ -16,6 +16,8 @@ from __future__ import annotations
 import difflib
 import math
 import sys
+from collections.abc import Iterable
+from typing import BinaryIO
 
 from btlang.ast import Node, Program, node_count
 from btlang.errors import BtlangError, ParseError
@@ -28,6 +30,7 @@ from btlang.nodes import (
     REGISTERS,
     WRITABLE,
     WRITABLE_COMPONENTS,
+    NodeKind,
 )
 from btlang.parser.tokenizer import EOF, KEYWORD, LPAREN, NAME, NUMBER, RPAREN, Token, tokenize
 
@@ -310,7 +313,7 @@ class _Parser:
             )
         return node
 
-    def parse_keywords(self, kind) -> int | None:
+    def parse_keywords(self, kind: NodeKind) -> int | None:
         key = None
         while self.peek().type == KEYWORD:
             kw = self.next()
@@ -439,7 +442,7 @@ def _found(t: Token) -> str:
     return "a tree" if t.type == LPAREN else t.describe()
 
 
-def _did_you_mean(word: str, choices) -> str:
+def _did_you_mean(word: str, choices: Iterable[str]) -> str:
     close = difflib.get_close_matches(word, list(choices), n=1, cutoff=0.84)
     return f" (did you mean '{close[0]}'?)" if close else ""
 
@@ -489,7 +492,7 @@ def decode(data: bytes, filename: str = "<input>") -> str:
     return text
 
 
-def read_bounded(f, filename: str) -> bytes:
+def read_bounded(f: BinaryIO, filename: str) -> bytes:
     """At most ``MAX_SOURCE_BYTES`` of a binary stream, or a ParseError if there is more."""
     data = f.read(MAX_SOURCE_BYTES + 1)
     if len(data) > MAX_SOURCE_BYTES:

@@ -61,7 +61,8 @@ def _differs(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return x != y
 
 
-def first_divergence(a, b, seed: int = 0, quantities: Sequence[str] = QUANTITIES) -> Divergence | None:
+def first_divergence(a: object, b: object, seed: int = 0,
+                     quantities: Sequence[str] = QUANTITIES) -> Divergence | None:
     """The earliest tick at which two logs differ (then the lowest robot and the
     first quantity in ``quantities`` order), or None when they agree everywhere."""
     best: Divergence | None = None

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from btlang.reducer.driver import Reduction
-from btlang.reducer.rules import RULES, Rule, rule_named
+from btlang.reducer.rules import RULES, Builder, Guard, Rule, rule_named
 
 
 def explain(r: Reduction) -> list[str]:
@@ -30,7 +30,7 @@ def law_table(rules: tuple[Rule, ...] | list[Rule] = RULES) -> list[str]:
     tried): name, pattern, replacement (a pattern, or the function that computes it), guard
     (the function, or "status check" for the guards that exclude a status), and the law."""
 
-    def fn(f) -> str:
+    def fn(f: Guard | Builder) -> str:
         name = f.__name__
         return "status check" if name == "<lambda>" else f"`{name.lstrip('_')}`"
 
