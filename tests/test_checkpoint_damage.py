@@ -127,3 +127,41 @@ def test_a_checkpoint_of_the_former_btc_island_resumes_as_one_island(tmp_path):
     (tmp_path / "old" / CHECKPOINT).write_text(json.dumps(damaged))
     with pytest.raises(BtlangError, match="damaged checkpoint"):
         Evolution.resume(tmp_path / "old", toy_fitness)
+
+
+GOOD_ENTRY = {"id": 5, "parents": [3], "operator": "crossover", "tree": "(seq bfront avoiding)",
+              "n_evals": 2, "mean": 0.25, "var": 0.01, "born": 4}
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    ({"id": -1}, "individual id -1"),
+    ({"id": 2**63}, f"individual id {2**63}"),
+    ({"id": 7.0}, "individual id 7.0"),
+    ({"id": True}, "individual id True"),
+    ({"parents": "3"}, "individual 5: parents '3'"),
+    ({"parents": [1.0]}, "individual 5: parents [1.0]"),
+    ({"parents": [-1]}, "individual 5: parents [-1]"),
+    ({"parents": [2**63]}, f"individual 5: parents [{2**63}]"),
+    ({"born": -1}, "individual 5: born -1"),
+    ({"born": 1.0}, "individual 5: born 1.0"),
+    ({"n_evals": -1}, "individual 5: n_evals -1"),
+    ({"n_evals": 2.0}, "individual 5: n_evals 2.0"),
+    ({"mean": float("nan")}, "individual 5: mean nan, var 0.01"),
+    ({"var": float("inf")}, "individual 5: mean 0.25, var inf"),
+    ({"var": -0.5}, "individual 5: mean 0.25, var -0.5"),
+])
+def test_each_bad_field_of_a_checkpointed_individual_is_named(change, message):
+    from btlang.evolution.individual import Individual
+
+    with pytest.raises(ValueError) as e:
+        Individual.from_json(dict(GOOD_ENTRY, **change))
+    assert str(e.value) == message
+
+
+def test_the_largest_ids_and_zero_counts_are_valid():
+    from btlang.evolution.individual import Individual
+
+    top = 2**63 - 1
+    ind = Individual.from_json(dict(GOOD_ENTRY, id=top, parents=[top, 0], born=0, n_evals=0, var=0.0))
+    assert (ind.id, ind.parents, ind.born, ind.n_evals, ind.var) == (top, (top, 0), 0, 0, 0.0)
+    assert Individual.from_json(ind.to_json()) == ind

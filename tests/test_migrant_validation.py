@@ -204,3 +204,61 @@ def test_any_envelope_is_a_checked_migrant_or_a_counted_refusal(body):
     kept = sum(len(q) for q in island.heard.values())
     assert kept + sum(island.rejected.values()) == (m.source_island != 0)
     assert set(island.rejected) <= set(REJECT_REASONS)
+
+
+@pytest.mark.parametrize("changes, text", [
+    ({"tree_text": 7}, "malformed migrant message: tree_text must be a string, found 7"),
+    ({"id": "x" * 60}, "malformed migrant message: id must be an integer, found '" + "x" * 36 + "..."),
+    ({"mean": "y" * 38}, "malformed migrant message: mean must be a number, found '" + "y" * 38 + "'"),
+    ({"id": 2**63}, f"malformed migrant message: id = {2**63} outside [0, {2**63 - 1}]"),
+    ({"generation": 2**31}, f"malformed migrant message: generation = {2**31} outside [0, {2**31 - 1}]"),
+    ({"var": 100.5}, "malformed migrant message: var = 100.5 outside [0, 100]"),
+])
+def test_refusals_say_exactly_what_was_found(changes, text):
+    with pytest.raises(MigrantRejected) as err:
+        Migrant.from_json(message(**changes))
+    assert str(err.value) == text
+
+
+def test_the_bounds_themselves_are_accepted():
+    top_id = 10**6 * 10**9 + 10**9 - 1  # the last id of the last island (below the 2**63 - 1 bound)
+    m = Migrant.from_json(message(source_island=10**6, id=top_id, generation=2**31 - 1,
+                                  n_evals=10**6, mean=-5.0, var=100.0))
+    assert (m.id, m.generation, m.n_evals, m.mean, m.var) == (top_id, 2**31 - 1, 10**6, -5.0, 100.0)
+    m = Migrant.from_json(message(source_island=0, id=0, generation=0, mean=5))
+    assert (m.id, m.generation, m.mean) == (0, 0, 5.0)
+    body = json.loads(message())
+    pad = MAX_MESSAGE_BYTES - len(json.dumps(body)) - len(', "pad": ""')
+    exact = json.dumps(dict(body, pad="p" * pad))
+    assert len(exact) == MAX_MESSAGE_BYTES
+    assert Migrant.from_json(exact).id == body["id"]
+    with pytest.raises(MigrantRejected) as err:
+        Migrant.from_json(exact[:-2] + 'p"}')
+    assert str(err.value) == (f"malformed migrant message: {MAX_MESSAGE_BYTES + 1} bytes, "
+                              f"at most {MAX_MESSAGE_BYTES}")
+
+
+def test_unreadable_json_is_named_by_the_decoders_first_line():
+    with pytest.raises(MigrantRejected) as err:
+        Migrant.from_json("{not json")
+    assert str(err.value).startswith("malformed migrant message: Expecting property name")
+    with pytest.raises(MigrantRejected) as err:
+        Migrant.from_json(b"\xff\xfe{")
+    assert err.value.reason == "malformed" and len(str(err.value)) > len("malformed migrant message: ")
+
+
+def test_tree_refusals_name_the_migrant_and_the_problem():
+    def refusal(tree_text: str, limit: int = 256) -> str:
+        with pytest.raises(MigrantRejected) as err:
+            checked_tree(Migrant(1, make_id(1, 0), tree_text, 1, 0.1, 0.0, 0), limit)
+        return str(err.value)
+
+    assert refusal("(seq bfront").startswith("rejected migrant tree: <migrant>:1:")
+    assert refusal("(seq   bfront success)") == "rejected migrant tree: not in the canonical one-line form"
+    assert refusal(BIG_TREE) == "rejected migrant tree: /: 301 nodes, above the limit of 256"
+
+
+def test_messages_are_written_with_sorted_keys():
+    text = Migrant(1, make_id(1, 4), GOOD_TREE, 2, 0.25, 0.01, 3).to_json()
+    keys = list(json.loads(text))
+    assert keys == sorted(keys)

@@ -1,0 +1,92 @@
+"""Re-run each mutant that mutmut reports as survived, in a fresh process, against the whole test selection.
+
+mutmut forks its workers from a process that has already imported the code under test, and runs
+only the tests that its coverage pass saw calling the mutated function. Mutants in code that runs
+at import time (btlang's rule tables, built when `btlang.reducer.rules` is imported) are therefore
+never active in a worker and are reported as survivors, whatever the tests do. Here each survivor
+runs in a new interpreter with ``MUTANT_UNDER_TEST`` set before anything is imported, against every
+test file named in ``[tool.mutmut]``, so a survivor that is left is a real one.
+
+    .venv/bin/python tools/recheck_survivors.py [--jobs 2] [--timeout 600] [PATTERN]
+
+Run after ``mutmut run`` (``make mutate`` does both). Prints each mutant killed on recheck and
+each that still survives, and writes ``mutants/recheck.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import fnmatch
+import json
+import os
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import tomllib
+
+ROOT = Path(__file__).resolve().parents[1]
+MUTANTS = ROOT / "mutants"
+
+
+def survivors(pattern: str) -> list[str]:
+    """Names of the mutants that ``mutmut results`` lists as survived, matching ``pattern``."""
+    out = subprocess.run([sys.executable, "-m", "mutmut", "results"], cwd=ROOT, capture_output=True,
+                         text=True, check=True).stdout
+    names = []
+    for line in out.splitlines():
+        name, _, status = line.strip().rpartition(": ")
+        if status == "survived" and fnmatch.fnmatchcase(name, pattern):
+            names.append(name)
+    return names
+
+
+def pytest_command() -> list[str]:
+    """The test run of ``[tool.mutmut]``: its extra arguments, then its test selection."""
+    conf = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["mutmut"]
+    return [sys.executable, "-m", "pytest", "-p", "no:cacheprovider", *conf.get("pytest_add_cli_args", []),
+            *conf.get("pytest_add_cli_args_test_selection", [])]
+
+
+def check(name: str, command: list[str], timeout: float) -> tuple[str, str, float]:
+    """Run the tests with mutant ``name`` active: ("killed" | "survived" | "timeout", name, seconds)."""
+    env = {**os.environ, "MUTANT_UNDER_TEST": name, "PYTHONDONTWRITEBYTECODE": "1"}
+    t0 = time.perf_counter()
+    try:
+        rc = subprocess.run(command, cwd=MUTANTS, env=env, capture_output=True, timeout=timeout).returncode
+    except subprocess.TimeoutExpired:
+        return "timeout", name, time.perf_counter() - t0
+    return ("survived" if rc == 0 else "killed"), name, time.perf_counter() - t0
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("pattern", nargs="?", default="*", help="only the mutants whose names match (fnmatch)")
+    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="mutants run at once")
+    ap.add_argument("--timeout", type=float, default=600.0, help="seconds per mutant (default 600)")
+    args = ap.parse_args()
+    if not MUTANTS.is_dir():
+        print("recheck_survivors: no mutants/ folder: run `mutmut run` first", file=sys.stderr)
+        return 1
+    names = survivors(args.pattern)
+    command = pytest_command()
+    print(f"rechecking {len(names)} survivors in fresh processes, {args.jobs} at a time", flush=True)
+    results: dict[str, list[str]] = {"killed": [], "survived": [], "timeout": []}
+    with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+        futures = [pool.submit(check, n, command, args.timeout) for n in names]
+        for i, fut in enumerate(futures, 1):
+            status, name, seconds = fut.result()
+            results[status].append(name)
+            print(f"[{i}/{len(names)}] {status:8} {name} ({seconds:.0f} s)", flush=True)
+    (MUTANTS / "recheck.json").write_text(json.dumps(results, indent=1), encoding="utf-8")
+    print(f"killed on recheck {len(results['killed'])}, timed out {len(results['timeout'])}, "
+          f"still surviving {len(results['survived'])} (mutants/recheck.json)")
+    for name in results["survived"]:
+        print(f"    {name}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
