@@ -40,7 +40,7 @@ mutate: $(STAMP)
 	$(BIN)/python -m pip install -q -e '.[test,dev,mutate]'
 	rm -rf mutants
 	$(BIN)/mutmut run || true
-	$(BIN)/mutmut results
+	$(BIN)/python tools/recheck_survivors.py
 
 clean:
 	rm -rf $(VENV) .cache .pytest_cache .hypothesis mutants
