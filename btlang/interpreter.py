@@ -39,26 +39,6 @@ class Sensors:
     prox: tuple[np.float32, ...] = (f32(0.0),) * 8  # the eight IR readings P_i
     blue: tuple[bool, bool, bool] = (False, False, False)  # camera thirds: left, centre, right
 
-    @staticmethod
-    def from_dict(d: dict) -> Sensors:
-        """Build from JSON-like values; missing entries take their defaults."""
-        s = Sensors()
-        for name in ("vblue", "vup", "vattr", "vprox"):
-            if name in d:
-                x, y = d[name]
-                setattr(s, name, (f32(x), f32(y)))
-        if "prox" in d:
-            vals = tuple(f32(v) for v in d["prox"])
-            if len(vals) != 8:
-                raise ValueError("prox needs exactly 8 readings")
-            s.prox = vals
-        if "blue" in d:
-            b = tuple(bool(v) for v in d["blue"])
-            if len(b) != 3:
-                raise ValueError("blue needs exactly 3 flags (left, centre, right)")
-            s.blue = b  # type: ignore[assignment]
-        return s
-
 
 @dataclass
 class RobotState:

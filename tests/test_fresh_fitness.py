@@ -13,11 +13,12 @@ import numpy as np
 import pytest
 
 from btlang.ast import node_count, strip_prefix
-from btlang.cli import cmd_evolve, evolution_options
+from btlang.cli import evolution_options
 from btlang.cli.main import main
 from btlang.evolution import fresh as fr
 from btlang.evolution.config import EAConfig
 from btlang.evolution.individual import lower_confidence
+from btlang.evolution.results import write_results
 from btlang.evolution.run import Evolution
 from btlang.evolution.store import SCHEMA_VERSION, RunStore, StoreError
 from btlang.parser import parse, parse_file
@@ -110,7 +111,7 @@ def test_best_bt_is_the_fresh_best_not_the_ea_best(tmp_path):
     stored = store.fresh()
     assert len(stored) == len(results) == len(fr.candidates(store, CONFIG))
     argmax = max(stored, key=lambda r: r["mean"])
-    cmd_evolve.write_results(evo, out, results[0])
+    write_results(evo, out, results[0])
     text = (out / "best.bt").read_text()
     best_tree = strip_prefix(parse_file(str(out / "best.bt")).root)
     assert best_tree == parse(argmax["tree"])

@@ -52,10 +52,9 @@ from btlang.cli.evolution_options import (
 from btlang.errors import BtlangError, UsageError
 from btlang.evolution.config import EAConfig
 from btlang.evolution.individual import Individual
-from btlang.reducer import reduce_tree
+from btlang.evolution.results import write_results
 
 if TYPE_CHECKING:
-    from btlang.ast import Node
     from btlang.evolution.fresh import FreshResult
     from btlang.evolution.run import Evolution, GenerationSummary
     from btlang.evolution.transport import ZmqTransport
@@ -180,54 +179,6 @@ def _progress_line(evo: Evolution, summary: GenerationSummary) -> str:
     for seg in summary.segments:
         text += f"  [real segment {seg.segment}: f={seg.f_real:+.3f}]"
     return text
-
-
-def _header(ind: Individual, what: str) -> str:
-    return (f"; {what}: individual {ind.id} ({ind.operator}), EA fitness (mean of {ind.n_evals} EA "
-            f"evaluations) {ind.mean:.4f}, 95% lower bound {ind.lcb95:.4f}; no fresh evaluation\n")
-
-
-def _fresh_header(r: FreshResult, what: str) -> str:
-    ea = "-" if r.ea_fitness is None else f"{r.ea_fitness:.4f}"
-    return (f"; {what}: individual {r.id} ({r.source}), best by fresh fitness: mean f_raw {r.mean:+.4f} "
-            f"± {r.ci95:.4f} (95%) over {r.n} held-out runs, seed {r.seed}, start {r.start}, "
-            f"{r.robots} robots x {r.seconds:g} s, {r.profile}\n"
-            f"; EA fitness (the EA's own figure, not the controller's fitness): {ea} "
-            f"over {r.ea_n_evals} EA evaluations\n")
-
-
-def write_results(evo: Evolution, out: Path,
-                  fresh: FreshResult | None = None) -> tuple[Individual, Path, Path, str]:
-    """DIR/best.bt and DIR/best.reduced.bt; returns (EA fittest, paths, how it was reduced).
-    ``fresh``: the best ``FreshResult`` (btlang.evolution.fresh); its tree is written then,
-    else the EA's fittest (highest 95% lower bound)."""
-    from btlang.ast import with_prefix
-    from btlang.evolution.run import write_atomic
-    from btlang.parser import parse
-
-    best = evo.fittest()
-    if fresh is not None:
-        full = with_prefix(parse(fresh.tree, f"<individual {fresh.id}>"))
-
-        def header(what: str) -> str:
-            return _fresh_header(fresh, what)
-    else:
-        full = with_prefix(best.tree)
-
-        def header(what: str) -> str:
-            return _header(best, what)
-    best_path, reduced_path = out / "best.bt", out / "best.reduced.bt"
-    write_atomic(best_path, header("best") + tree_text_pretty(full) + "\n")
-    how = "reduced by btlang.reducer"
-    reduced = reduce_tree(full).tree
-    write_atomic(reduced_path, header(f"reduction ({how})") + tree_text_pretty(reduced) + "\n")
-    return best, best_path, reduced_path, how
-
-
-def tree_text_pretty(tree: Node) -> str:
-    from btlang.parser import to_text
-
-    return to_text(tree)
 
 
 def _summary(evo: Evolution, best: Individual, out: Path, paths: tuple[Path, Path], how: str,

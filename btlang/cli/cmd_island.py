@@ -159,7 +159,7 @@ def _start(args: argparse.Namespace, index: int) -> tuple[Evolution, RunStore, P
 
 
 def run(args: argparse.Namespace) -> int:
-    from btlang.cli.cmd_evolve import write_results
+    from btlang.evolution.results import write_results
 
     index = 0 if args.island is None else args.island
     evo, store, directory = _resume(args, index) if args.resume else _start(args, index)

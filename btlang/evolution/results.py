@@ -1,0 +1,56 @@
+"""What a run hands back: ``best.bt`` and ``best.reduced.bt`` in its folder (evolution stage).
+
+``best.bt`` is the run's best tree, prefix included: the best by fresh fitness when the run has a
+fresh evaluation (``btlang.evolution.fresh``), else the EA's fittest (highest 95% lower bound).
+Its header says which, with the figures; ``best.reduced.bt`` is its reduction
+(``btlang.reducer``) under the same header.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from btlang.ast import with_prefix
+from btlang.evolution.fresh import FreshResult
+from btlang.evolution.individual import Individual
+from btlang.evolution.run import Evolution, write_atomic
+from btlang.parser import parse, to_text
+from btlang.reducer import reduce_tree
+
+
+def _header(ind: Individual, what: str) -> str:
+    return (f"; {what}: individual {ind.id} ({ind.operator}), EA fitness (mean of {ind.n_evals} EA "
+            f"evaluations) {ind.mean:.4f}, 95% lower bound {ind.lcb95:.4f}; no fresh evaluation\n")
+
+
+def _fresh_header(r: FreshResult, what: str) -> str:
+    ea = "-" if r.ea_fitness is None else f"{r.ea_fitness:.4f}"
+    return (f"; {what}: individual {r.id} ({r.source}), best by fresh fitness: mean f_raw {r.mean:+.4f} "
+            f"± {r.ci95:.4f} (95%) over {r.n} held-out runs, seed {r.seed}, start {r.start}, "
+            f"{r.robots} robots x {r.seconds:g} s, {r.profile}\n"
+            f"; EA fitness (the EA's own figure, not the controller's fitness): {ea} "
+            f"over {r.ea_n_evals} EA evaluations\n")
+
+
+def write_results(evo: Evolution, out: Path,
+                  fresh: FreshResult | None = None) -> tuple[Individual, Path, Path, str]:
+    """DIR/best.bt and DIR/best.reduced.bt; returns (EA fittest, paths, how it was reduced).
+    ``fresh``: the best ``FreshResult`` (btlang.evolution.fresh); its tree is written then,
+    else the EA's fittest (highest 95% lower bound)."""
+    best = evo.fittest()
+    if fresh is not None:
+        full = with_prefix(parse(fresh.tree, f"<individual {fresh.id}>"))
+
+        def header(what: str) -> str:
+            return _fresh_header(fresh, what)
+    else:
+        full = with_prefix(best.tree)
+
+        def header(what: str) -> str:
+            return _header(best, what)
+    best_path, reduced_path = out / "best.bt", out / "best.reduced.bt"
+    write_atomic(best_path, header("best") + to_text(full) + "\n")
+    how = "reduced by btlang.reducer"
+    reduced = reduce_tree(full).tree
+    write_atomic(reduced_path, header(f"reduction ({how})") + to_text(reduced) + "\n")
+    return best, best_path, reduced_path, how
