@@ -4,8 +4,9 @@ mutmut forks its workers from a process that has already imported the code under
 only the tests that its coverage pass saw calling the mutated function. Mutants in code that runs
 at import time (btlang's rule tables, built when `btlang.reducer.rules` is imported) are therefore
 never active in a worker and are reported as survivors, whatever the tests do. Here each survivor
-runs in a new interpreter with ``MUTANT_UNDER_TEST`` set before anything is imported, against every
-test file named in ``[tool.mutmut]``, so a survivor that is left is a real one.
+runs in a new interpreter with ``MUTANT_UNDER_TEST`` set before anything is imported, against the
+test files of ``[tool.mutmut]`` that own its module (``OWNERS``; all of them for other modules), so
+a survivor that is left is one those tests really miss.
 
     .venv/bin/python tools/recheck_survivors.py [--jobs 2] [--timeout 600] [PATTERN]
 
@@ -43,15 +44,33 @@ def survivors(pattern: str) -> list[str]:
     return names
 
 
-def pytest_command() -> list[str]:
-    """The test run of ``[tool.mutmut]``: its extra arguments, then its test selection."""
-    conf = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["mutmut"]
+# The test files that own a module, by the module's name: a survivor is re-run against these
+# (a mutant they miss counts as surviving, even if some other file would kill it).
+OWNERS = {"btlang.reducer.": ("test_reducer_",), "btlang.parser.": ("test_parser_",),
+          "btlang.errors": ("test_parser_",), "btlang.f32math": ("test_f32math",),
+          "btlang.evolution.": ("test_evolution_", "test_migrant_", "test_island_", "test_checkpoint_",
+                                "test_transport_"),
+          "runtime.fitness": ("test_runtime_fitness",)}
+
+
+def mutmut_settings() -> dict:
+    return tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["mutmut"]
+
+
+def pytest_command(name: str) -> list[str]:
+    """The test run of ``[tool.mutmut]`` (its extra arguments, then its test selection) narrowed to
+    the files that own the mutated module, when there are such files."""
+    conf = mutmut_settings()
+    files = conf.get("pytest_add_cli_args_test_selection", [])
+    prefixes = next((v for k, v in OWNERS.items() if name.startswith(k)), ())
+    owned = [f for f in files if Path(f).name.startswith(prefixes)] if prefixes else []
     return [sys.executable, "-m", "pytest", "-p", "no:cacheprovider", *conf.get("pytest_add_cli_args", []),
-            *conf.get("pytest_add_cli_args_test_selection", [])]
+            *(owned or files)]
 
 
-def check(name: str, command: list[str], timeout: float) -> tuple[str, str, float]:
+def check(name: str, timeout: float) -> tuple[str, str, float]:
     """Run the tests with mutant ``name`` active: ("killed" | "survived" | "timeout", name, seconds)."""
+    command = pytest_command(name)
     env = {**os.environ, "MUTANT_UNDER_TEST": name, "PYTHONDONTWRITEBYTECODE": "1"}
     t0 = time.perf_counter()
     try:
@@ -71,11 +90,10 @@ def main() -> int:
         print("recheck_survivors: no mutants/ folder: run `mutmut run` first", file=sys.stderr)
         return 1
     names = survivors(args.pattern)
-    command = pytest_command()
     print(f"rechecking {len(names)} survivors in fresh processes, {args.jobs} at a time", flush=True)
     results: dict[str, list[str]] = {"killed": [], "survived": [], "timeout": []}
     with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        futures = [pool.submit(check, n, command, args.timeout) for n in names]
+        futures = [pool.submit(check, n, args.timeout) for n in names]
         for i, fut in enumerate(futures, 1):
             status, name, seconds = fut.result()
             results[status].append(name)
