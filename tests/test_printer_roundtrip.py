@@ -87,8 +87,9 @@ def test_number_spellings_print_canonically(written: str, canonical: str):
     assert math.copysign(1, float(canonical)) == math.copysign(1, value)
 
 
-# Subnormal doubles are left out: once ti.init has run, the process flushes them to
-# zero (FTZ/DAZ), so even Python's float("2.2e-313") reads 0.0 in the full test run.
+# Subnormal doubles are left out here: once ti.init has run, the process flushes them to zero
+# (FTZ/DAZ), so even Python's float("2.2e-313") reads 0.0 in the full test run. They are checked
+# in a fresh interpreter instead (test_subnormal_constants_round_trip_in_a_process_without_taichi).
 _FINITE = {"allow_subnormal": False}
 
 
@@ -105,6 +106,43 @@ def test_any_legal_constant_round_trips_exactly(x: float):
     back = parse(f"(mulas vgoal vblue {text})").args[2]
     assert back == x and math.copysign(1, back) == math.copysign(1, x)
     assert format_number(back) == text
+
+
+SUBNORMAL_SCRIPT = r"""
+import math
+from hypothesis import given, settings, strategies as st
+from btlang.parser import parse
+from btlang.parser.printer import format_number
+
+TINY = 2.2250738585072014e-308  # the smallest normal double
+TINY32 = 1.1754942106924411e-38  # the smallest normal float32
+assert 5e-324 != 0.0, "this process flushes subnormals"
+
+
+@settings(max_examples=300, deadline=None, database=None)
+@given(st.one_of(st.floats(-TINY, TINY, allow_subnormal=True), st.floats(-TINY32, TINY32, width=32),
+                 st.sampled_from([5e-324, -5e-324, 1e-45, -1.4e-45])))
+def check(x):
+    text = format_number(x)
+    back = parse(f"(mulas vgoal vblue {text})").args[2]
+    assert back == x and math.copysign(1, back) == math.copysign(1, x), (x, text, back)
+    assert format_number(back) == text
+
+
+check()
+print("ok")
+"""
+
+
+def test_subnormal_constants_round_trip_in_a_process_without_taichi():
+    """Subnormals, left out above, in a fresh interpreter where Taichi has not set flush-to-zero."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    done = subprocess.run([sys.executable, "-c", SUBNORMAL_SCRIPT], cwd=Path(__file__).resolve().parents[1],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr
 
 
 def test_counts_print_as_integers():
