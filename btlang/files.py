@@ -15,7 +15,19 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import IO, Any
 
-FILE_MODE = 0o644  # what an ordinary new file gets (mkstemp's are private)
+
+def new_file_mode() -> int:
+    """The permissions ``open()`` gives a new file here: 0o666 less the process's umask."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as f:  # Linux: read without changing it
+            for line in f:
+                if line.startswith("Umask:"):
+                    return 0o666 & ~int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return 0o666 & ~mask
 
 
 @contextmanager
@@ -23,7 +35,8 @@ def atomic_file(path: str | os.PathLike[str], binary: bool = False, mode: int | 
                 newline: str | None = "\n") -> Iterator[IO[Any]]:
     """A file object whose contents replace ``path`` in one step when the block ends without error.
 
-    ``mode``: the permission bits of the result (default: those of the file replaced, else 0o644).
+    ``mode``: the permission bits of the result (default: those of the file replaced, else what
+    ``open()`` would give a new file under the umask; mkstemp's own are private).
     ``newline``: for text, how line ends are written (default ``\\n`` whatever the platform; ``""``
     writes them untranslated, as the csv module wants). A symbolic link at ``path`` is replaced by
     the file; pass ``os.path.realpath(path)`` to write through it instead.
@@ -33,7 +46,7 @@ def atomic_file(path: str | os.PathLike[str], binary: bool = False, mode: int | 
         try:
             mode = os.stat(target).st_mode & 0o7777
         except OSError:
-            mode = FILE_MODE
+            mode = new_file_mode()
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     try:
         if binary:

@@ -71,6 +71,9 @@ class NodeKind:
     stops_on: int | None = None  # composites: the child status that ends the tick early (seq F, sel S)
     reads_target: bool = False  # a write action that reads the register it writes (mulas)
     fixed_writes: tuple[str, ...] = ()  # registers written without a W argument (avoiding: vgoal)
+    # Leaves: every status the node can return, whatever its arguments and sensors (the reducer's
+    # status analysis relies on it); empty for composites and decorators.
+    returns: tuple[int, ...] = ()
 
     @property
     def n_children_min(self) -> int:
@@ -121,24 +124,27 @@ _ROWS: list[tuple[str, str, str, str, dict[str, object]]] = [
     ("failured", "C", DECORATOR, "S becomes F; F and R pass", {}),
     ("repeat", "N C", DECORATOR, "F passes up and resets; S counts down; S at 0 (then resets), else R",
      {"memory": True}),
-    ("movcv", "W K A", ACTION, "W := K*(cos A, sin A); S", {}),
-    ("movv", "W V", ACTION, "W := V; S", {}),
-    ("mulas", "W V K", ACTION, "W := W + K*V; S", {"reads_target": True}),
-    ("rotav", "W V A", ACTION, "W := rot(A)*V; S", {}),
-    ("addv", "W V V", ACTION, "W := V1 + V2; S", {}),
-    ("maddc", "X S S K", ACTION, "X := S1 + K*S2 (one component; the other is untouched); S", {}),
-    ("ifanglt", "V A", QUERY, "S if V != 0 and angle(V) < A, else F", {}),
-    ("iflenlt", "V K", QUERY, "S if |V| < K, else F", {}),
-    ("ifprob", "V K", QUERY, "S with probability clamp(K*|V|, 0, 1), else F", {"stochastic": True}),
-    ("prob", "P", QUERY, "S with probability P, else F", {"stochastic": True}),
-    ("bfront", "", QUERY, "S if vblue is non-zero and points straight ahead, else F", {}),
-    ("bleft", "", QUERY, "S if the left camera third sees blue, else F", {}),
-    ("bright", "", QUERY, "S if the right camera third sees blue, else F", {}),
+    ("movcv", "W K A", ACTION, "W := K*(cos A, sin A); S", {"returns": (SUCCESS,)}),
+    ("movv", "W V", ACTION, "W := V; S", {"returns": (SUCCESS,)}),
+    ("mulas", "W V K", ACTION, "W := W + K*V; S", {"reads_target": True, "returns": (SUCCESS,)}),
+    ("rotav", "W V A", ACTION, "W := rot(A)*V; S", {"returns": (SUCCESS,)}),
+    ("addv", "W V V", ACTION, "W := V1 + V2; S", {"returns": (SUCCESS,)}),
+    ("maddc", "X S S K", ACTION, "X := S1 + K*S2 (one component; the other is untouched); S",
+     {"returns": (SUCCESS,)}),
+    ("ifanglt", "V A", QUERY, "S if V != 0 and angle(V) < A, else F", {"returns": (SUCCESS, FAILURE)}),
+    ("iflenlt", "V K", QUERY, "S if |V| < K, else F", {"returns": (SUCCESS, FAILURE)}),
+    ("ifprob", "V K", QUERY, "S with probability clamp(K*|V|, 0, 1), else F",
+     {"stochastic": True, "returns": (SUCCESS, FAILURE)}),
+    ("prob", "P", QUERY, "S with probability P, else F", {"stochastic": True, "returns": (SUCCESS, FAILURE)}),
+    ("bfront", "", QUERY, "S if vblue is non-zero and points straight ahead, else F",
+     {"returns": (SUCCESS, FAILURE)}),
+    ("bleft", "", QUERY, "S if the left camera third sees blue, else F", {"returns": (SUCCESS, FAILURE)}),
+    ("bright", "", QUERY, "S if the right camera third sees blue, else F", {"returns": (SUCCESS, FAILURE)}),
     ("avoiding", "", ACTION, "if an IR reading exceeds the threshold: vgoal := -vprox and R; else F",
-     {"fixed_writes": ("vgoal",)}),
-    ("success", "", CONSTANT, "always S", {}),
-    ("failure", "", CONSTANT, "always F", {}),
-    ("running", "", CONSTANT, "always R", {}),
+     {"fixed_writes": ("vgoal",), "returns": (RUNNING, FAILURE)}),
+    ("success", "", CONSTANT, "always S", {"returns": (SUCCESS,)}),
+    ("failure", "", CONSTANT, "always F", {"returns": (FAILURE,)}),
+    ("running", "", CONSTANT, "always R", {"returns": (RUNNING,)}),
 ]
 
 NODES: dict[str, NodeKind] = {}

@@ -13,12 +13,22 @@ def _mode(path) -> int:
     return stat.S_IMODE(os.stat(path).st_mode)
 
 
-def test_new_file_gets_its_text_exactly_and_an_ordinary_mode(tmp_path):
+def test_new_file_gets_its_text_exactly_and_the_umasks_mode(tmp_path):
     path = tmp_path / "out.bt"
     atomic_write(path, "(seq)\r\nx\n")
     assert path.read_bytes() == b"(seq)\r\nx\n"  # no line-end translation either way
-    assert _mode(path) == 0o644
     assert os.listdir(tmp_path) == ["out.bt"]
+    old = os.umask(0o077)
+    try:
+        atomic_write(tmp_path / "private.json", "{}")
+        os.umask(0o002)
+        atomic_write(tmp_path / "shared.json", "{}")
+        with open(tmp_path / "plain.json", "w"):  # the oracle: what open() gives a new file
+            pass
+    finally:
+        os.umask(old)
+    assert _mode(tmp_path / "private.json") == 0o600
+    assert _mode(tmp_path / "shared.json") == _mode(tmp_path / "plain.json") == 0o664
 
 
 def test_replacing_keeps_the_old_files_permissions(tmp_path):

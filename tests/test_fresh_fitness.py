@@ -137,7 +137,7 @@ def test_the_store_keeps_evaluations_and_migrates_old_stores(tmp_path):
     conn.commit()
     conn.close()
     old = RunStore.open(out)
-    assert old.info()["schema_version"] == SCHEMA_VERSION == 3
+    assert old.info()["schema_version"] == SCHEMA_VERSION == 2
     assert old.fresh() == [] and len(old.generations()) == CONFIG.islands * CONFIG.generations
     fr.fresh_evaluate(old, n=3, simulate=small_fresh)
     assert old.fresh()[0]["n"] == 3

@@ -159,27 +159,6 @@ def test_schema_version_mismatch_is_refused(tmp_path):
         RunStore.open(tmp_path / "r")
 
 
-def test_a_version_2_store_loses_its_unused_checkpoints_table_and_nothing_else(tmp_path):
-    store = RunStore.create(tmp_path / "r", {"seed": 3})
-    pop = population(0, 0)
-    store.record_generation(0, 0, pop, pop[0].id)
-    store.close()
-    conn = sqlite3.connect(tmp_path / "r" / "run.sqlite")
-    conn.execute("CREATE TABLE checkpoints (island INTEGER, generation INTEGER, state BLOB)")
-    conn.execute("INSERT INTO checkpoints VALUES (0, 0, x'00')")
-    conn.execute("UPDATE schema_version SET version = 2")
-    conn.commit()
-    conn.close()
-    store = RunStore.open(tmp_path / "r")
-    assert store.info()["schema_version"] == 3 and store.integrity_problems() == []
-    assert [r["id"] for r in store.population(0, 0)] == [ind.id for ind in pop]
-    store.close(None)
-    conn = sqlite3.connect(tmp_path / "r" / "run.sqlite")
-    tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
-    conn.close()
-    assert "checkpoints" not in tables and {"individuals", "population", "generations"} <= tables
-
-
 def test_find_runs_finds_nested_island_stores(tmp_path):
     RunStore.create(tmp_path / "a", {}).close()
     RunStore.create(tmp_path / "b" / "island-0", {}).close()

@@ -18,6 +18,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+import pytest
 from netutil import cheap_evaluator, free_port, stop_processes
 
 from btlang.evolution.store import RunStore
@@ -195,3 +197,43 @@ if __name__ == "__main__":
 
     run.default_evaluator = cheap_evaluator  # type: ignore[assignment]
     sys.exit(main(sys.argv[1:]))
+
+
+def test_island_resume_checks_the_checkpoint_before_binding_or_compiling(tmp_path, capsys):
+    """Each refusal comes before a port is bound or the simulator compiles (a bound port would
+    print its open-link warning; a compile would take seconds), with the file named."""
+    from btlang.cli.main import main
+    from btlang.evolution.config import EAConfig
+    from btlang.evolution.run import Evolution
+
+    def toy(trees, scenarios):
+        return np.array([0.001 * (int(s) % 97) for s in scenarios])
+
+    network = {"bind": "tcp://127.0.0.1:0", "peers": [], "pace": 0.0, "keys": None}
+    for islands, offset, folder in ((1, 3, "island-0"), (2, 0, "island-1")):
+        cfg = EAConfig(islands=islands, island_offset=offset, pop=6, elite=2, migrants=1, generations=3,
+                       real_swarm=False)
+        evo = Evolution.new(cfg, toy, out_dir=tmp_path / folder, network=network)
+        evo.run(should_stop=lambda evo=evo: evo.generation >= 1)
+    (tmp_path / "island-2").mkdir()
+    (tmp_path / "island-2" / "checkpoint.json").write_text('{"format": 1, "config": {')
+
+    def refusal(island: int) -> str:
+        assert main(["island", "--resume", str(tmp_path), "--island", str(island), "--quiet"]) == 1
+        err = capsys.readouterr().err
+        assert "warning" not in err and "Traceback" not in err
+        return err
+
+    assert f"{tmp_path / 'island-0'}: checkpoint of island 3, not 0" in refusal(0)
+    assert "checkpoint.json: not the checkpoint of one island (btc island)" in refusal(1)
+    assert "checkpoint.json: unreadable checkpoint:" in refusal(2)
+
+
+def test_without_the_simulator_an_island_says_so(monkeypatch):
+    from btlang.errors import BtlangError
+    from btlang.evolution.config import EAConfig
+    from btlang.evolution.run import default_evaluator
+
+    monkeypatch.setitem(sys.modules, "runtime.simulator", None)  # as if runtime were not installed
+    with pytest.raises(BtlangError, match="the swarm simulator is not available"):
+        default_evaluator(EAConfig(islands=1, pop=4, elite=1, migrants=1, generations=1, real_swarm=False))

@@ -31,8 +31,10 @@ from btlang.parser.printer import WIDTH
 def write_atomically(path: str, text: str) -> None:
     """Replace ``path`` by ``text`` in one step (a temporary file, then ``os.replace``).
     A symbolic link is followed: the file it points to is replaced."""
+    real = os.path.realpath(path)
     try:
-        atomic_write(os.path.realpath(path), text)
+        os.stat(real)  # fmt -i rewrites a file; it never creates one that vanished meanwhile
+        atomic_write(real, text)
     except OSError as e:  # one file that cannot be written: the others still are
         raise BtlangError(f"{path}: error: cannot rewrite file: {e.strerror} (file left unchanged)") from None
 

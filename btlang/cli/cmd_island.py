@@ -15,11 +15,15 @@ islands' stores together; ``btc island --resume DIR --island I`` continues one i
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from datetime import datetime
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import numpy as np
+
+from btlang.ast import Node
 from btlang.cli.evolution_options import (
     add_keys_option,
     add_population_options,
@@ -77,41 +81,74 @@ def _progress_line(evo: Evolution, summary: GenerationSummary) -> str:
     heard = sum(len(q) for q in island.heard.values())
     return (f"island {island.index} gen {summary.generation + 1:>3}/{evo.config.total_generations}  "
             f"EA population mean {summary.population_mean:+.3f}  EA best {summary.best[0]:+.3f}  "
-            f"net in {summary.remote_in}  heard {heard} from {len(island.heard)} islands  "
+            f"migrants in {sum(summary.migrants_in)}  net in {summary.remote_in}  "
+            f"heard {heard} from {len(island.heard)} islands  "
             f"{summary.sims_per_second:7.0f} sims/s  {summary.wall_seconds:5.1f}s"
             + (f"  rejected {summary.rejected} migrants" if summary.rejected else ""))
 
 
+def _checkpointed_island(state: object) -> int | None:
+    """The island number of a one-island checkpoint (today's, or the earlier ``"kind": "island"``
+    format), or None if ``state`` is not one."""
+    if not isinstance(state, dict):
+        return None
+    found = [state.get("island")] if state.get("kind") == "island" else state.get("islands")
+    islands: list = found if isinstance(found, list) else []
+    if len(islands) != 1 or not isinstance(islands[0], dict) or type(islands[0].get("index")) is not int:
+        return None
+    return islands[0]["index"]
+
+
+def _refuse_to_evaluate(trees: list[Node], scenarios: np.ndarray) -> np.ndarray:
+    raise AssertionError("the checkpoint check evaluates nothing")
+
+
 def _resume(args: argparse.Namespace, index: int) -> tuple[Evolution, RunStore, Path]:
+    """A checkpointed island, checked whole before its port is bound and the simulator compiles."""
     from btlang.evolution.store import RunStore
 
     if args.out and Path(args.out) != Path(args.resume):
         raise UsageError("--resume DIR continues in DIR; do not give --out as well")
     refuse_changes_on_resume(args)
-    directory = island_dir(Path(args.resume), index)
-    if not (directory / CHECKPOINT).is_file():
-        raise BtlangError(f"{directory}: no island checkpoint here (expected {directory / CHECKPOINT})")
-    saved = saved_network(directory)
-    if saved is None:
-        raise BtlangError(f"{directory / CHECKPOINT}: damaged checkpoint: no network settings")
     if args.pace is not None and args.pace < 0:
         raise UsageError("--pace must be 0 or more seconds")
+    directory = island_dir(Path(args.resume), index)
+    path = directory / CHECKPOINT
+    if not path.is_file():
+        raise BtlangError(f"{directory}: no island checkpoint here (expected {path})")
+    try:
+        state = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as e:
+        raise BtlangError(f"{path}: unreadable checkpoint: {e}") from None
+    found = _checkpointed_island(state)
+    if found is None:
+        raise BtlangError(f"{path}: not the checkpoint of one island (btc island)")
+    if found != index:
+        raise BtlangError(f"{directory}: checkpoint of island {found}, not {index}")
+    saved = saved_network(directory)
+    if saved is None:
+        raise BtlangError(f"{path}: damaged checkpoint: no network settings")
     network = {"bind": args.bind or saved["bind"], "peers": list(args.peers) or saved["peers"],
                "pace": saved["pace"] if args.pace is None else args.pace, "keys": args.keys or saved["keys"]}
     check_addresses(network["bind"], network["peers"])
-    store = RunStore.open(directory)
-    link = None
+    lengths = {"generations": args.generations, "minutes": args.minutes}
+    checked = Evolution.resume(directory, _refuse_to_evaluate, **lengths)  # every value; nothing runs
+    link = open_transport(network, -1, "island")  # before the simulator compiles: migrants queue
+    store = None
     try:
-        link = open_transport(network, -1, "island")  # before the simulator compiles: migrants queue
-        evo = Evolution.resume(directory, store=store, generations=args.generations, minutes=args.minutes,
-                               link=link, network=network)
-        if evo.islands[0].index != index:
-            raise BtlangError(f"{directory}: checkpoint of island {evo.islands[0].index}, not {index}")
+        if not args.quiet:
+            print(f"btc island: resuming island {index} of {directory.parent} at generation "
+                  f"{checked.generation}/{checked.config.total_generations} on {link.bound_endpoint}, "
+                  f"peers {' '.join(network['peers']) or '(none)'}")
+            print("btc island: compiling the simulator (once per process) ...", flush=True)
+        store = RunStore.open(directory)
+        evo = Evolution.resume(directory, store=store, link=link, network=network, **lengths)
         store.set_status("running")
+        store.add_island(index, f"{hostname()} {link.bound_endpoint}")  # where it runs now
     except BaseException:
-        if link is not None:
-            link.close()
-        store.close(None)
+        link.close()
+        if store is not None:
+            store.close(None)
         raise
     return evo, store, directory
 

@@ -80,6 +80,7 @@ class GenerationSummary:
     eval_seconds: float = 0.0  # wall time of the evaluations (and migration) alone
     remote_in: int = 0  # migrants heard from other processes' islands this generation
     rejected: int = 0  # migrant messages refused so far (network and islands), never fatal
+    migrants_in: list[int] = field(default_factory=list)  # per island: migrants that entered (not saved)
 
     @property
     def ea_fitness(self) -> float:
@@ -260,7 +261,7 @@ class Evolution:
         summary = GenerationSummary(self.generation - 1, t_now, time.perf_counter() - start, len(trees),
                                     [r.mean_fitness for r in reports], [r.best.mean for r in reports],
                                     segments, eval_seconds=wall, remote_in=remote_in,
-                                    rejected=rejected)
+                                    rejected=rejected, migrants_in=[len(r.migrants_in) for r in reports])
         self.history.append(summary)
         if self.out_dir is not None:
             self.checkpoint()
@@ -350,7 +351,7 @@ def _island_checkpoint_upgraded(state: dict) -> dict:
     or malformed is left for the checks that follow."""
     island, config = state.get("island"), state.get("config")
     if not isinstance(island, dict) or not isinstance(config, dict):
-        return {"format": state.get("format")}
+        return {"format": state.get("format"), "config": config}  # refused: its islands are missing
     config = dict(config, islands=1, island_offset=island.get("index"))
     return {"format": state.get("format"), "config": config,
             "generation": island.get("generation"), "islands": [island], "segments": [], "history": [],
@@ -390,11 +391,12 @@ def default_evaluator(config: EAConfig) -> Evaluate:
     """The swarm simulator, sized for one generation of every island of ``config`` at once."""
     try:
         from btlang.evolution.evaluator import SimulatorEvaluator
+
+        return SimulatorEvaluator(config, max_sims=config.batch)
     except ModuleNotFoundError as e:
         if e.name and e.name.startswith("runtime"):
             raise BtlangError(f"the swarm simulator is not available ({e.name} is missing)") from None
         raise
-    return SimulatorEvaluator(config, max_sims=config.batch)
 
 
 def _real_swarm(config: EAConfig, store: RunStore | None) -> RealSwarm | None:

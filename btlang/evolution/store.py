@@ -34,7 +34,7 @@ from btlang.evolution.transport import Migrant
 
 DB_NAME = "run.sqlite"
 LOGS_DIR = "logs"
-SCHEMA_VERSION = 3  # 2: + fresh_evaluations; 3: - checkpoints (unused); older stores are migrated on open
+SCHEMA_VERSION = 2  # 2: + fresh_evaluations (a version-1 store is migrated on open)
 REMOTE_OPERATOR = "remote"  # an individual known here only as a migrant heard from another island
 BUSY_TIMEOUT_MS = 10_000  # readers (btc runs) may overlap a writer
 
@@ -104,6 +104,12 @@ CREATE TABLE segments (
     trees TEXT NOT NULL,
     log_path TEXT
 );
+CREATE TABLE checkpoints (
+    island INTEGER NOT NULL,
+    generation INTEGER NOT NULL,
+    state BLOB NOT NULL,
+    PRIMARY KEY (island, generation)
+);
 """ + "\n"
 
 # Schema version 2: the fresh (held-out) evaluations of candidates (btlang.evolution.fresh).
@@ -133,9 +139,9 @@ SCHEMA += FRESH_SCHEMA
 TABLES = tuple(re.findall(r"CREATE TABLE (\w+)", SCHEMA))  # every table a store of this version has
 # How a store of an older version is brought up to SCHEMA_VERSION: from version v, run
 # MIGRATIONS[v] (one transaction with the version update), then v + 1, ...
-# Version 3 drops a table of per-island resume states that nothing wrote (runs resume from
-# their checkpoint.json).
-MIGRATIONS = {1: FRESH_SCHEMA, 2: "DROP TABLE IF EXISTS checkpoints"}
+# `checkpoints` is unused (runs resume from their checkpoint.json); it stays in the schema so
+# that a btlang of this schema version that still writes it can share a store with this one.
+MIGRATIONS = {1: FRESH_SCHEMA}
 
 # An individual of a recorded population is inserted once; if a migrant placeholder
 # ("remote") came first (the source island records after the island it migrated to), the

@@ -150,17 +150,10 @@ def _chain(op: str, kids: tuple[frozenset[int], ...], start: int) -> tuple[set[i
 @lru_cache(maxsize=CACHE_SIZE)
 def statuses(t: Node) -> frozenset[int]:
     """The statuses ``t`` may return (over-approximation)."""
-    op = t.op
-    if op == "success":
-        return frozenset((S,))
-    if op == "failure":
-        return frozenset((F,))
-    if op == "running":
-        return frozenset((R,))
-    if op in WRITE_ACTIONS:
-        return frozenset((S,))
-    if op == "avoiding":
-        return frozenset((R, F))
+    op, kind = t.op, t.kind
+    if kind.returns and kind.group != QUERY:  # constants and actions: what their row says
+        return frozenset(kind.returns)
+    # Queries: their row's statuses, narrowed where the parameters decide the answer.
     # Parameters are compared as the interpreters compare them, rounded to float32
     # (float32(1e-50) is 0, float32(1.00000001) is 1). A positive parameter below the
     # smallest normal float32 may be subnormal, and whether it then counts as 0 depends on
@@ -195,8 +188,8 @@ def statuses(t: Node) -> frozenset[int]:
         if v == "vfwd" and (a <= 0 or a >= F32_TINY):  # angle(vfwd) = atan2(0, 1) = 0 exactly
             return frozenset((S,) if a > 0 else (F,))
         return frozenset((S, F))
-    if t.kind.group == "query":
-        return frozenset((S, F))
+    if kind.returns:
+        return frozenset(kind.returns)
     kids = tuple(statuses(c) for c in t.children)
     if op == "invert":
         swap = {S: F, F: S, R: R}
