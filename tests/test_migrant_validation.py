@@ -210,6 +210,7 @@ def test_any_envelope_is_a_checked_migrant_or_a_counted_refusal(body):
     ({"tree_text": 7}, "malformed migrant message: tree_text must be a string, found 7"),
     ({"id": "x" * 60}, "malformed migrant message: id must be an integer, found '" + "x" * 36 + "..."),
     ({"mean": "y" * 38}, "malformed migrant message: mean must be a number, found '" + "y" * 38 + "'"),
+    ({"mean": "y" * 39}, "malformed migrant message: mean must be a number, found '" + "y" * 36 + "..."),
     ({"id": 2**63}, f"malformed migrant message: id = {2**63} outside [0, {2**63 - 1}]"),
     ({"generation": 2**31}, f"malformed migrant message: generation = {2**31} outside [0, {2**31 - 1}]"),
     ({"var": 100.5}, "malformed migrant message: var = 100.5 outside [0, 100]"),

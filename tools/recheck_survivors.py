@@ -6,7 +6,8 @@ at import time (btlang's rule tables, built when `btlang.reducer.rules` is impor
 never active in a worker and are reported as survivors, whatever the tests do. Here each survivor
 runs in a new interpreter with ``MUTANT_UNDER_TEST`` set before anything is imported, against the
 test files of ``[tool.mutmut]`` that own its module (``OWNERS``; all of them for other modules), so
-a survivor that is left is one those tests really miss.
+a survivor that is left is one those tests really miss. The tests are first copied again into
+``mutants/``, so tests written since ``mutmut run`` count.
 
     .venv/bin/python tools/recheck_survivors.py [--jobs 2] [--timeout 600] [PATTERN]
 
@@ -20,6 +21,7 @@ import argparse
 import fnmatch
 import json
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -90,6 +92,8 @@ def main() -> int:
         print("recheck_survivors: no mutants/ folder: run `mutmut run` first", file=sys.stderr)
         return 1
     names = survivors(args.pattern)
+    # The tests as they are now (mutmut copied them when it started; tests are never mutated).
+    shutil.copytree(ROOT / "tests", MUTANTS / "tests", dirs_exist_ok=True)
     print(f"rechecking {len(names)} survivors in fresh processes, {args.jobs} at a time", flush=True)
     results: dict[str, list[str]] = {"killed": [], "survived": [], "timeout": []}
     with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:

@@ -171,7 +171,8 @@ class _Parser:
             raise self.error(f"expected a name after 'define', found {name_tok.describe()}", name_tok.pos)
         name = name_tok.text
         if name in NODES or name == "define":
-            raise self.error(f"cannot define '{name}': it is a node name", name_tok.pos)
+            what = "the keyword 'define'" if name == "define" else "a node name"
+            raise self.error(f"cannot define '{name}': it is {what}", name_tok.pos)
         if name in REGISTERS:
             raise self.error(f"cannot define '{name}': it is a register name", name_tok.pos)
         if name in READABLE_COMPONENTS:
