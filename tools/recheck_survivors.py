@@ -55,6 +55,12 @@ OWNERS = {"btlang.reducer.": ("test_reducer_",), "btlang.parser.": ("test_parser
           "runtime.fitness": ("test_runtime_fitness",)}
 
 
+# A quick first look for modules with many survivors: the cheap exact tests of one file (the law
+# table against the docs, every law's positive and negative case). A mutant they kill is killed;
+# one they miss runs the owners' whole files.
+QUICK = {"btlang.reducer.": ("tests/test_reducer_laws.py", "not random_context")}
+
+
 def mutmut_settings() -> dict:
     return tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["mutmut"]
 
@@ -72,14 +78,20 @@ def pytest_command(name: str) -> list[str]:
 
 def check(name: str, timeout: float) -> tuple[str, str, float]:
     """Run the tests with mutant ``name`` active: ("killed" | "survived" | "timeout", name, seconds)."""
-    command = pytest_command(name)
     env = {**os.environ, "MUTANT_UNDER_TEST": name, "PYTHONDONTWRITEBYTECODE": "1"}
     t0 = time.perf_counter()
+    commands = [pytest_command(name)]
+    quick = next((v for k, v in QUICK.items() if name.startswith(k)), None)
+    if quick is not None:
+        base = [sys.executable, "-m", "pytest", "-p", "no:cacheprovider", "-p", "no:randomly", "-q", "-x"]
+        commands.insert(0, [*base, quick[0], "-k", quick[1]])
     try:
-        rc = subprocess.run(command, cwd=MUTANTS, env=env, capture_output=True, timeout=timeout).returncode
+        for command in commands:
+            if subprocess.run(command, cwd=MUTANTS, env=env, capture_output=True, timeout=timeout).returncode:
+                return "killed", name, time.perf_counter() - t0
     except subprocess.TimeoutExpired:
         return "timeout", name, time.perf_counter() - t0
-    return ("survived" if rc == 0 else "killed"), name, time.perf_counter() - t0
+    return "survived", name, time.perf_counter() - t0
 
 
 def main() -> int:
