@@ -48,3 +48,37 @@ def test_build_substitutes_runs_and_keeps_subject_nodes():
 def test_bad_patterns_are_errors(bad):
     with pytest.raises(BtlangError):
         parse_pattern(bad)
+
+
+def test_a_run_variable_used_twice_matches_an_equal_run():
+    found = matches("(seq ?kids... ?kids...)", "(seq bfront bleft bfront bleft)")
+    assert [tuple(to_text(n) for n in b["kids"]) for b in found] == [("bfront", "bleft")]
+    assert not matches("(seq ?kids... ?kids...)", "(seq bfront bleft bfront bright)")
+    assert not matches("(seq ?kids... ?kids...)", "(seq bfront bleft bfront)")
+
+
+def test_fixed_arguments_after_a_run_bound_its_length():
+    found = matches("(seq ?xs... ?a ?b)", "(seq bfront bleft bright success)")
+    assert [(len(b["xs"]), to_text(b["a"]), to_text(b["b"])) for b in found] == [(2, "bright", "success")]
+    found = matches("(seq ?xs... ?a ?ys...)", "(seq bfront bleft bright)")
+    assert [(len(b["xs"]), to_text(b["a"]), len(b["ys"])) for b in found] == \
+        [(0, "bfront", 2), (1, "bleft", 1), (2, "bright", 0)]
+    assert not matches("(seq ?xs... ?a ?b ?c ?d)", "(seq bfront bleft bright)")
+
+
+def test_a_number_variable_used_twice_compares_values():
+    assert matches("(movcv ?w ?k ?k)", "(movcv vgoal 30 30)")
+    assert not matches("(movcv ?w ?k ?k)", "(movcv vgoal 30 -30)")
+    assert matches("(movcv ?w ?k ?k)", "(movcv vgoal 0 -0)")
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("(seq ?x", "bad pattern '(seq ?x': unbalanced parentheses"),
+    ("(seq ?x) ?y", "bad pattern '(seq ?x) ?y': trailing tokens"),
+    ("(frob ?x)", "bad pattern '(frob ?x)': unknown node 'frob'"),
+    ("(seq ?x vgoal.q)", "bad pattern '(seq ?x vgoal.q)': unknown word 'vgoal.q'"),
+])
+def test_bad_patterns_say_what_is_wrong(text, message):
+    with pytest.raises(BtlangError) as err:
+        parse_pattern(text)
+    assert str(err.value) == message
