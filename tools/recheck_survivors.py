@@ -12,7 +12,7 @@ a survivor that is left is one those tests really miss. The tests are first copi
     .venv/bin/python tools/recheck_survivors.py [--jobs 2] [--timeout 600] [PATTERN]
 
 Run after ``mutmut run`` (``make mutate`` does both). Prints each mutant killed on recheck and
-each that still survives, and writes ``mutants/recheck.json``.
+each that still survives, and writes ``mutants/recheck-PATTERN.json``.
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ import argparse
 import fnmatch
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -34,14 +35,16 @@ ROOT = Path(__file__).resolve().parents[1]
 MUTANTS = ROOT / "mutants"
 
 
-def survivors(pattern: str) -> list[str]:
-    """Names of the mutants that ``mutmut results`` lists as survived, matching ``pattern``."""
-    out = subprocess.run([sys.executable, "-m", "mutmut", "results"], cwd=ROOT, capture_output=True,
-                         text=True, check=True).stdout
+def survivors(pattern: str, unchecked: bool = False) -> list[str]:
+    """Names of the mutants that ``mutmut results`` lists as survived (and, with ``unchecked``, those
+    it has not run yet), matching ``pattern``."""
+    out = subprocess.run([sys.executable, "-m", "mutmut", "results", "--all", "true"], cwd=ROOT,
+                         capture_output=True, text=True, check=True).stdout
+    wanted = {"survived", "not checked"} if unchecked else {"survived"}
     names = []
     for line in out.splitlines():
         name, _, status = line.strip().rpartition(": ")
-        if status == "survived" and fnmatch.fnmatchcase(name, pattern):
+        if status in wanted and fnmatch.fnmatchcase(name, pattern):
             names.append(name)
     return names
 
@@ -99,11 +102,13 @@ def main() -> int:
     ap.add_argument("pattern", nargs="?", default="*", help="only the mutants whose names match (fnmatch)")
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="mutants run at once")
     ap.add_argument("--timeout", type=float, default=600.0, help="seconds per mutant (default 600)")
+    ap.add_argument("--unchecked", action="store_true",
+                    help="also run the mutants mutmut has not run yet (an interrupted mutmut run)")
     args = ap.parse_args()
     if not MUTANTS.is_dir():
         print("recheck_survivors: no mutants/ folder: run `mutmut run` first", file=sys.stderr)
         return 1
-    names = survivors(args.pattern)
+    names = survivors(args.pattern, args.unchecked)
     # The tests as they are now (mutmut copied them when it started; tests are never mutated).
     shutil.copytree(ROOT / "tests", MUTANTS / "tests", dirs_exist_ok=True)
     print(f"rechecking {len(names)} survivors in fresh processes, {args.jobs} at a time", flush=True)
@@ -114,9 +119,10 @@ def main() -> int:
             status, name, seconds = fut.result()
             results[status].append(name)
             print(f"[{i}/{len(names)}] {status:8} {name} ({seconds:.0f} s)", flush=True)
-    (MUTANTS / "recheck.json").write_text(json.dumps(results, indent=1), encoding="utf-8")
+    stem = re.sub(r"[^A-Za-z0-9_.]+", "_", args.pattern).strip("_") or "all"
+    (MUTANTS / f"recheck-{stem}.json").write_text(json.dumps(results, indent=1), encoding="utf-8")
     print(f"killed on recheck {len(results['killed'])}, timed out {len(results['timeout'])}, "
-          f"still surviving {len(results['survived'])} (mutants/recheck.json)")
+          f"still surviving {len(results['survived'])} (mutants/recheck-{stem}.json)")
     for name in results["survived"]:
         print(f"    {name}")
     return 0
