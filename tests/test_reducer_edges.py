@@ -1,0 +1,45 @@
+"""Edge cases of single laws that mutation testing showed were untested: children that are all
+twins, a stopping child in the middle, a repeat product of exactly 9, a zero factor of 1, and
+an unknown law's name. Each expected tree is derived by hand from the law's text."""
+
+from __future__ import annotations
+
+import pytest
+
+from btlang.parser import parse
+from btlang.reducer import reduce_tree, rule_named
+from btlang.reducer.rules import SHAPE_RULES
+
+
+def only(name: str, text: str) -> str:
+    from btlang.parser import to_text
+
+    return to_text(reduce_tree(parse(text), rules=[rule_named(name), *SHAPE_RULES]).tree)
+
+
+def test_dedup_when_every_child_is_a_twin():
+    assert only("seq-dedup", "(seq bfront bfront)") == "bfront"
+    assert only("sel-dedup", "(sel bleft bleft bleft)") == "bleft"
+
+
+def test_a_cut_after_a_stopping_child_in_the_middle():
+    assert only("seq-cut-after-nonsuccess", "(seq bfront failure bleft bright)") == "(seq bfront failure)"
+    cut = only("sel-cut-after-nonfailure", "(sel bfront bleft success bright)")
+    assert cut == "(sel bfront bleft success)"
+
+
+def test_repeats_multiply_up_to_nine():
+    assert only("repeat-repeat", "(repeat 3 (repeat 3 bfront))") == "(repeat 9 bfront)"
+    assert only("repeat-repeat", "(repeat 2 (repeat 5 bfront))") == "(repeat 2 (repeat 5 bfront))"
+
+
+def test_a_zero_component_zeroes_any_factor():
+    for factor in ("vzero.y 1", "vfwd.y -2.5"):
+        component = factor.split()[0]
+        assert only("maddc-zero-factor", f"(maddc vgoal.x vblue.x {factor})") == \
+            f"(maddc vgoal.x vblue.x {component} 0)"
+
+
+def test_an_unknown_law_is_named_in_the_error():
+    with pytest.raises(KeyError, match="no-such-law"):
+        rule_named("no-such-law")
