@@ -82,3 +82,10 @@ def test_bad_patterns_say_what_is_wrong(text, message):
     with pytest.raises(BtlangError) as err:
         parse_pattern(text)
     assert str(err.value) == message
+
+
+def test_three_runs_split_two_children_every_way_and_missing_arguments_do_not_match():
+    found = matches("(seq ?xs... ?ys... ?zs...)", "(seq bfront bleft)")
+    assert sorted((len(b["xs"]), len(b["ys"]), len(b["zs"])) for b in found) == \
+        [(0, 0, 2), (0, 1, 1), (0, 2, 0), (1, 0, 1), (1, 1, 0), (2, 0, 0)]
+    assert not matches("(seq ?x ?y ?z)", "(seq bfront bleft)")
