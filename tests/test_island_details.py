@@ -142,3 +142,32 @@ def test_heard_migrants_survive_a_checkpoint_by_source():
     assert {s: [m.id for m in q] for s, q in back.heard.items()} == \
         {2: [make_id(2, 0)], 7: [make_id(7, 0), make_id(7, 1)]}
     assert back.seed == isl.seed and back.serial == isl.serial
+
+
+def test_an_islands_own_seed_and_operators_are_the_ones_it_uses():
+    from dataclasses import replace
+
+    from btlang.evolution.operators import gp_operators
+
+    cfg = config()
+    isl = Island(0, cfg, seed=99)
+    assert isl.seed == 99 and isl.rng.integers(2**32) == np.random.default_rng([99, 0]).integers(2**32)
+    isl.initialise()
+    back = Island.from_state(isl.state(), cfg)  # the config's seed is 5: the island keeps 99
+    assert back.seed == 99
+    leaf = parse("(movcv vgoal 1 0)")
+    ops = replace(gp_operators(cfg), init=lambda rng, n: [leaf] * n)
+    own = Island(0, cfg, operators=ops)
+    own.initialise()
+    assert [ind.tree for ind in own.population] == [leaf] * 10
+
+
+def test_the_fittest_uses_the_configured_z():
+    """With fittest_min_evals 2, the fittest is the best lower bound at the config's z: at z = 0
+    that is the best mean, at 1.96 the steadier individual."""
+    for z, wanted in ((0.0, 0), (1.96, 1)):
+        isl = island(fittest_min_evals=2, lcb_z=z)
+        a, b = isl.population[:2]
+        a.n_evals, a.mean, a.var = 4, 0.5, 1.0  # lower bound at 1.96: 0.5 - 1.96 * 0.5
+        b.n_evals, b.mean, b.var = 4, 0.3, 0.0
+        assert isl.fittest() is (a, b)[wanted], z
