@@ -75,6 +75,7 @@ def pytest_command(name: str) -> list[str]:
     files = conf.get("pytest_add_cli_args_test_selection", [])
     prefixes = next((v for k, v in OWNERS.items() if name.startswith(k)), ())
     owned = [f for f in files if Path(f).name.startswith(prefixes)] if prefixes else []
+    owned.sort(key=lambda f: (ROOT / f).stat().st_size)  # small files first: -x stops at the first failure
     return [sys.executable, "-m", "pytest", "-p", "no:cacheprovider", *conf.get("pytest_add_cli_args", []),
             *(owned or files)]
 
