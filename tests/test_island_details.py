@@ -171,3 +171,27 @@ def test_the_fittest_uses_the_configured_z():
         a.n_evals, a.mean, a.var = 4, 0.5, 1.0  # lower bound at 1.96: 0.5 - 1.96 * 0.5
         b.n_evals, b.mean, b.var = 4, 0.3, 0.0
         assert isl.fittest() is (a, b)[wanted], z
+
+
+def _bound(ind, z: float) -> float:
+    """The lower bound written out here (the oracle): mean - z*sqrt(var/n), half after one run."""
+    import math
+
+    if ind.n_evals == 1:
+        return ind.mean - 0.5 * abs(ind.mean)
+    return ind.mean - z * math.sqrt(ind.var / ind.n_evals)
+
+
+@pytest.mark.parametrize("z", [1.96, 0.5])
+def test_an_lcb_island_stays_ranked_by_its_own_bound_through_evaluation_and_migration(z):
+    isl = island(rank="lcb", lcb_z=z, evaluations=2, migrants=2)
+    rng = np.random.default_rng(3)
+    centre = rng.uniform(-0.2, 0.4, 10)
+    spread = rng.uniform(0.0, 0.3, 10)
+    isl.record_fitness(np.column_stack([centre - spread, centre + spread]).ravel())
+    bounds = [_bound(ind, z) for ind in isl.population]
+    assert bounds == sorted(bounds, reverse=True)
+    isl.hear([migrant(1, TREES[0], mean=0.35, n_evals=9, var=0.2), migrant(2, TREES[1], mean=0.2, n_evals=3)])
+    assert len(isl.migrate()) == 2
+    bounds = [_bound(ind, z) for ind in isl.population]
+    assert bounds == sorted(bounds, reverse=True)
