@@ -41,9 +41,9 @@ from btlang.cli.evolution_options import (
     add_keys_option,
     add_population_options,
     base_config,
-    check_addresses,
     flag_values,
     hostname,
+    network_settings,
     open_transport,
     population_overrides,
     refuse_changes_on_resume,
@@ -109,27 +109,6 @@ def _check_simulation(config: EAConfig) -> None:
             sim = SimConfig(robots=config.robots, seconds=config.seconds, profile=profile, start=start)
             sim.physics  # noqa: B018 (validates the profile name)
         sim.with_model(config.model)
-
-
-def _network(args: argparse.Namespace, saved: dict | None) -> dict | None:
-    """The run's network settings: --bind/--peer/--pace, else (on --resume) the saved ones."""
-    if args.pace is not None and args.pace < 0:
-        raise UsageError("--pace must be 0 or more seconds")
-    saved = saved or {}
-    bind = args.bind or saved.get("bind")
-    peers = list(args.peers) or list(saved.get("peers") or [])
-    pace = args.pace if args.pace is not None else float(saved.get("pace") or 0.0)
-    keys = args.keys or saved.get("keys")
-    if not bind:
-        if args.peers:
-            raise UsageError("--peer needs --bind ADDR (the address this process publishes on)")
-        if args.pace is not None:
-            raise UsageError("--pace is for networked runs; give --bind ADDR as well")
-        if args.keys:
-            raise UsageError("--keys is for networked runs; give --bind ADDR as well")
-        return None
-    check_addresses(bind, peers)
-    return {"bind": bind, "peers": peers, "pace": pace, "keys": keys}
 
 
 def _open_link(network: dict | None) -> ZmqTransport | None:
@@ -249,7 +228,7 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError("--resume DIR continues in DIR; do not give --out as well")
         refuse_changes_on_resume(args, also=("islands", "island_offset", "swap_every", "real_swarm"))
         out = Path(args.resume)
-        network = _network(args, saved_network(out))
+        network = network_settings(args, saved_network(out))
         store = RunStore.open(out)
         link = None
         try:
@@ -265,7 +244,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"btc evolve: resuming {out} at generation {evo.generation}/{evo.config.total_generations}")
     else:
         config = _config(args)
-        network = _network(args, None)
+        network = network_settings(args, None)
         _check_simulation(config)
         out = Path(args.out) if args.out else Path("runs") / datetime.now().strftime("evolve-%Y%m%d-%H%M%S")
         if (out / CHECKPOINT).exists() or ((out / "run.sqlite").exists() and not _never_began(out)):

@@ -28,9 +28,9 @@ from btlang.cli.evolution_options import (
     add_keys_option,
     add_population_options,
     base_config,
-    check_addresses,
     flag_values,
     hostname,
+    network_settings,
     open_transport,
     population_overrides,
     refuse_changes_on_resume,
@@ -44,7 +44,6 @@ from btlang.evolution.run import CHECKPOINT, Evolution, GenerationSummary, saved
 if TYPE_CHECKING:
     from btlang.evolution.store import RunStore
 
-DEFAULT_PACE_S = 0.0  # minimum wall seconds per generation (0: as fast as the simulator goes)
 
 
 def island_dir(out: Path, island: int) -> Path:
@@ -128,9 +127,8 @@ def _resume(args: argparse.Namespace, index: int) -> tuple[Evolution, RunStore, 
     saved = saved_network(directory)
     if saved is None:
         raise BtlangError(f"{path}: damaged checkpoint: no network settings")
-    network = {"bind": args.bind or saved["bind"], "peers": list(args.peers) or saved["peers"],
-               "pace": saved["pace"] if args.pace is None else args.pace, "keys": args.keys or saved["keys"]}
-    check_addresses(network["bind"], network["peers"])
+    network = network_settings(args, saved)
+    assert network is not None  # the saved settings have a bind address
     lengths = {"generations": args.generations, "minutes": args.minutes}
     checked = Evolution.resume(directory, _refuse_to_evaluate, **lengths)  # every value; nothing runs
     link = open_transport(network, -1, "island")  # before the simulator compiles: migrants queue
@@ -170,9 +168,8 @@ def _start(args: argparse.Namespace, index: int) -> tuple[Evolution, RunStore, P
     if (directory / CHECKPOINT).exists() or (directory / "run.sqlite").exists():
         raise BtlangError(f"{directory}: already holds island {index} of a run "
                           f"(use --resume {out} --island {index}, or another --out)")
-    check_addresses(args.bind, list(args.peers))
-    network = {"bind": args.bind, "peers": list(args.peers),
-               "pace": DEFAULT_PACE_S if args.pace is None else args.pace, "keys": args.keys}
+    network = network_settings(args, None)
+    assert network is not None  # --bind was given
     link = open_transport(network, -1, "island")  # before the simulator compiles: migrants queue
     try:
         if not args.quiet:

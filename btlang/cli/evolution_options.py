@@ -189,6 +189,28 @@ def hostname() -> str:
     return socket.gethostname()
 
 
+def network_settings(args: argparse.Namespace, saved: dict | None) -> dict | None:
+    """A networked run's settings (``bind``, ``peers``, ``pace``, ``keys``): --bind/--peer/--pace/--keys,
+    else (on --resume) the saved ones; None without a bind address. Bad values are usage errors."""
+    if args.pace is not None and args.pace < 0:
+        raise UsageError("--pace must be 0 or more seconds")
+    saved = saved or {}
+    bind = args.bind or saved.get("bind")
+    peers = list(args.peers) or list(saved.get("peers") or [])
+    pace = args.pace if args.pace is not None else float(saved.get("pace") or 0.0)
+    keys = args.keys or saved.get("keys")
+    if not bind:
+        if args.peers:
+            raise UsageError("--peer needs --bind ADDR (the address this process publishes on)")
+        if args.pace is not None:
+            raise UsageError("--pace is for networked runs; give --bind ADDR as well")
+        if args.keys:
+            raise UsageError("--keys is for networked runs; give --bind ADDR as well")
+        return None
+    check_addresses(bind, peers)
+    return {"bind": bind, "peers": peers, "pace": pace, "keys": keys}
+
+
 def add_keys_option(p: argparse.ArgumentParser) -> None:
     p.add_argument("--keys", metavar="DIR",
                    help="the swarm's CURVE keys (made by btc keys DIR, copied to every machine): only "
