@@ -39,7 +39,7 @@ from btlang.cli.evolution_options import (
 from btlang.errors import BtlangError, UsageError
 from btlang.evolution import run as evolution_run
 from btlang.evolution.config import EAConfig
-from btlang.evolution.run import CHECKPOINT, Evolution, GenerationSummary, saved_network
+from btlang.evolution.run import CHECKPOINT, Evolution, GenerationSummary, saved_network, upgraded_checkpoint
 
 if TYPE_CHECKING:
     from btlang.evolution.store import RunStore
@@ -89,9 +89,10 @@ def _progress_line(evo: Evolution, summary: GenerationSummary) -> str:
 def _checkpointed_island(state: object) -> int | None:
     """The island number of a one-island checkpoint (today's, or the earlier ``"kind": "island"``
     format), or None if ``state`` is not one."""
+    state = upgraded_checkpoint(state)
     if not isinstance(state, dict):
         return None
-    found = [state.get("island")] if state.get("kind") == "island" else state.get("islands")
+    found = state.get("islands")
     islands: list = found if isinstance(found, list) else []
     if len(islands) != 1 or not isinstance(islands[0], dict) or type(islands[0].get("index")) is not int:
         return None

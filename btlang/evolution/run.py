@@ -183,8 +183,7 @@ class Evolution:
             raise BtlangError(f"{out_dir}: no checkpoint here (expected {path}){hint}") from None
         except (OSError, ValueError) as e:
             raise BtlangError(f"{path}: unreadable checkpoint: {e}") from None
-        if isinstance(state, dict) and state.get("kind") == "island":
-            state = _island_checkpoint_upgraded(state)
+        state = upgraded_checkpoint(state)
         if not isinstance(state, dict) or type(state.get("format")) is not int \
                 or state.get("format") != CHECKPOINT_FORMAT:
             found = state.get("format") if isinstance(state, dict) else type(state).__name__
@@ -343,6 +342,14 @@ class Evolution:
         assert self.out_dir is not None
         self.out_dir.mkdir(parents=True, exist_ok=True)
         write_atomic(self.out_dir / CHECKPOINT, json.dumps(self.state()))
+
+
+def upgraded_checkpoint(state: object) -> object:
+    """A checkpoint's JSON in today's layout: one that ``btc island`` wrote before it ran as an
+    ``Evolution`` of one island is converted, anything else is returned as it is."""
+    if isinstance(state, dict) and state.get("kind") == "island":
+        return _island_checkpoint_upgraded(state)
+    return state
 
 
 def _island_checkpoint_upgraded(state: dict) -> dict:
