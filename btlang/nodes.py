@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 # Statuses, as small integers shared by every backend.
 SUCCESS = 0
@@ -97,7 +98,7 @@ class NodeKind:
         """Writes a register (all of it, ``W``, or one component, ``X``)."""
         return "W" in self.signature or "X" in self.signature
 
-    @property
+    @cached_property  # the reference interpreter asks on every tick of a composite
     def stop_and_done(self) -> tuple[int, int]:
         """Composites: (the child status that ends the tick early, the status returned when every
         child let it go on): seq (F, S), sel (S, F)."""
