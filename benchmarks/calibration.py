@@ -60,8 +60,8 @@ def load_tree(name: str):
 
 def measure(tree, robots: int, runs: int, profile: str, model: dict | None) -> dict:
     t0 = time.perf_counter()
-    res = api.simulate(tree, robots=robots, seconds=60, sims=runs, seed=CALIBRATION_SEED,
-                       profile=profile, model=model)
+    world = SimConfig(robots=robots, seconds=60, profile=profile).with_model(model)
+    res = api.simulate(tree, world, sims=runs, seed=CALIBRATION_SEED)
     f = np.asarray(res.f_raw, np.float64)
     mean, std, half = mean_ci95(f)
     return {"mean": mean, "std": std, "ci95": half, "n": len(f),

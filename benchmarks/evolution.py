@@ -52,6 +52,7 @@ from btlang.evolution.store import RunStore  # noqa: E402
 from btlang.parser import parse_file  # noqa: E402
 from btlang.stats import mean_ci95  # noqa: E402
 from runtime import api  # noqa: E402
+from runtime.config import SimConfig  # noqa: E402
 
 MEASURE_SEED = 4242  # fresh champions are measured here; the fresh step uses fresh_seed(run seed)
 PAPER_TABLE2 = [0.019, 0.038, 0.055, 0.060, 0.067, 0.078, 0.085]  # mean of 9 runs per segment
@@ -74,7 +75,8 @@ def evolve(ea: str, seed: int, args, work: Path) -> tuple[Path, float]:
 
 
 def measure(tree, start: str, args) -> dict:
-    res = api.simulate(tree, robots=9, seconds=args.seconds, sims=args.runs, seed=MEASURE_SEED, start=start)
+    res = api.simulate(tree, SimConfig(robots=9, seconds=args.seconds, start=start), sims=args.runs,
+                       seed=MEASURE_SEED)
     mean, std, ci = mean_ci95(np.asarray(res.f_raw, np.float64))
     return {"mean": mean, "std": std, "ci95": ci, "n": args.runs}
 

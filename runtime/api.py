@@ -1,10 +1,10 @@
 """Convenience entry points to the simulator (runtime stage): what the CLI, reducer and evolution call.
 
-Each function builds (or reuses, per process and configuration) a ``Simulator``
-and runs the tree as given: evolved trees must already carry the
-``(sel avoiding ...)`` prefix (``btlang.ast.with_prefix``). ``model`` is an optional
-model-file dict (``runtime.config.load_model``) applied with ``SimConfig.with_model``;
-``None`` (the default) is the built-in model.
+Each function takes the world as one ``SimConfig`` (swarm size, seconds, physics profile, start
+poses and, through ``SimConfig.with_model``, a model file's overrides), built once by the
+caller, and builds (or reuses, per process and configuration) a ``Simulator``. How the
+controller runs (``backend``, ``arch``) is passed beside it. The tree runs as given: evolved
+trees must already carry the ``(sel avoiding ...)`` prefix (``btlang.ast.with_prefix``).
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from runtime.config import SimConfig
 from runtime.simulator import EvalResult, Simulator
 from runtime.trajlog import TrajectoryLog
 
+DEFAULT_WORLD = SimConfig()  # nine robots, 60 s, the fast profile, random starts, the built-in model
 _SIMS: dict[tuple, Simulator] = {}
 MIN_SLOTS = 32  # batches are rounded up to a power of two >= this, so small runs share one compiled module
 # More simulations than this run in batches of this size: memory stays bounded whatever --sims
@@ -44,18 +45,14 @@ def _simulator(config: SimConfig, sims: int, backend: str, arch: str, count_tick
 
 def simulate(
     tree: Node,
-    robots: int = 9,
-    seconds: float = 60,
+    config: SimConfig = DEFAULT_WORLD,
+    *,
     sims: int = 1,
     seed: int = 0,
-    profile: str = "fast",
     backend: str = "bytecode",
     arch: str = "cpu",
-    start: str = "random",
-    model: dict | None = None,
 ) -> EvalResult:
-    """Run ``tree`` on every robot in ``sims`` scenarios (ids 0..sims-1)."""
-    config = SimConfig(robots=robots, seconds=seconds, profile=profile, start=start).with_model(model)
+    """Run ``tree`` on every robot in ``sims`` scenarios (ids 0..sims-1) of ``config``'s world."""
     batch = min(sims, MAX_BATCH)
     sim = _simulator(config, batch, backend, arch)
     parts = []
@@ -69,33 +66,27 @@ def simulate(
 
 
 def trajectory_logger(
-    robots: int = 9, seconds: float = 60.0, profile: str = "fast", backend: str = "bytecode",
-    model: dict | None = None,
+    config: SimConfig = DEFAULT_WORLD, backend: str = "bytecode"
 ) -> Callable[[Node, int], TrajectoryLog]:
-    """``log(tree, seed)``: one logged simulation per call, for ``btlang.reducer.equiv``'s checks
-    (``model``: a model file's overrides, from ``runtime.config.load_model``)."""
+    """``log(tree, seed)``: one logged simulation (scenario 0) of ``config``'s world per call, for
+    ``btlang.reducer.equiv``'s checks."""
 
     def log(tree: Node, seed: int) -> TrajectoryLog:
-        return log_trajectory(tree, robots=robots, seconds=seconds, seed=seed, profile=profile,
-                              backend=backend, model=model)
+        return log_trajectory(tree, config, seed=seed, backend=backend)
 
     return log
 
 
 def log_trajectory(
     tree: Node,
-    robots: int = 9,
-    seconds: float = 60,
+    config: SimConfig = DEFAULT_WORLD,
+    *,
     seed: int = 0,
     scenario: int = 0,
-    profile: str = "fast",
     backend: str = "bytecode",
-    start: str = "random",
     arch: str = "cpu",
-    model: dict | None = None,
 ) -> TrajectoryLog:
-    """The full per-tick log of one simulation of ``tree``."""
-    config = SimConfig(robots=robots, seconds=seconds, profile=profile, start=start).with_model(model)
+    """The full per-tick log of one simulation of ``tree`` (scenario ``scenario``)."""
     sim = _simulator(config, 1, backend, arch)
     sim.reset(np.array([scenario]), seed)
     sim.load([tree], np.zeros(1, np.int64))
@@ -107,18 +98,12 @@ def log_trajectory(
 
 
 def tick_counts(
-    tree: Node,
-    sims: int = 16,
-    robots: int = 9,
-    seconds: float = 60,
-    seed: int = 0,
-    profile: str = "fast",
-    model: dict | None = None,
+    tree: Node, config: SimConfig = DEFAULT_WORLD, *, sims: int = 16, seed: int = 0
 ) -> np.ndarray:
-    """int64 per preorder node of ``tree``: ticks summed over robots, control steps and sims."""
+    """int64 per preorder node of ``tree``: ticks summed over robots, control steps and sims
+    (scenarios 0..sims-1, bytecode backend on the CPU)."""
     from btlang.ast import node_count
 
-    config = SimConfig(robots=robots, seconds=seconds, profile=profile).with_model(model)
     batch = min(sims, MAX_BATCH)
     sim = _simulator(config, batch, "bytecode", "cpu", count_ticks=True)
     total = np.zeros(node_count(tree), np.int64)

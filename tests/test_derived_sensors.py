@@ -9,14 +9,14 @@ import numpy as np
 from btlang.cli.cmd_tick import derived_vblue, derived_vprox, sensors_from_json
 from btlang.parser import parse_program
 from runtime import api
-from runtime.config import RobotModel
+from runtime.config import RobotModel, SimConfig
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
 def test_tick_derives_the_simulators_vblue_and_vprox():
     tree = parse_program((EXAMPLES / "pusher.bt").read_text(encoding="utf-8")).root
-    log = api.log_trajectory(tree, robots=9, seconds=30, seed=5, scenario=2)
+    log = api.log_trajectory(tree, SimConfig(robots=9, seconds=30), seed=5, scenario=2)
     model = RobotModel()
     blue, vblue = log.blue, log.vblue
     prox, vprox = log.prox, log.vprox

@@ -8,6 +8,7 @@ from btlang.cli.cmd_coverage import never_ticked, report
 from btlang.cli.main import main
 from btlang.parser import parse
 from runtime import api
+from runtime.config import SimConfig
 
 TREE = ("(sel avoiding (seq (invert (invert bfront)) (movv vscr vblue) (movcv vgoal 1 0)) "
         "(seqm (prob 0.3 :key 1) (sel failure (movcv vgoal 1 60)) (repeat 3 (rotav vgoal vattr 0))))")
@@ -48,7 +49,7 @@ def test_equiv_group(tmp_path, capsys):
 def test_coverage_reports_never_ticked_code(tmp_path, capsys):
     # |vup| is 1, so the first branch's action never runs: empirical, not sound, dead code
     tree = parse("(sel avoiding (seq (iflenlt vup 0.5) (movcv vgoal 1 90)) (movcv vgoal 1 0))")
-    counts = api.tick_counts(tree, sims=2, robots=3, seconds=3)
+    counts = api.tick_counts(tree, SimConfig(robots=3, seconds=3), sims=2)
     dead = never_ticked(tree, counts)
     assert [i for i, _ in dead] == [4]
     lines = report(tree, counts, 2)

@@ -82,6 +82,9 @@ def test_bad_settings_are_clear_errors(tmp_path, capsys):
     model.write_text('{"robot": {"rab_min": 0.6, "rab_max": 0.5}}')
     assert evolve("--model", str(model), "--out", str(tmp_path / "z")) == 1
     assert "rab_min (0.6) must be below" in capsys.readouterr().err and not (tmp_path / "z").exists()
+    # The real swarm's segment is a world of its own: shorter than one control step is bad usage.
+    assert evolve("--swap-every", "0.05", "--out", str(tmp_path / "s")) == 2
+    assert "at least one control step" in capsys.readouterr().err and not (tmp_path / "s").exists()
     assert evolve("--resume", str(tmp_path / "missing")) == 1
     assert "no run store" in capsys.readouterr().err
     assert evolve("--resume", str(tmp_path), "--pop", "8") == 2

@@ -11,6 +11,7 @@ import numpy as np
 
 from btlang.parser import parse_program
 from runtime import api
+from runtime.config import SimConfig
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 PUSHER = parse_program((EXAMPLES / "pusher.bt").read_text()).root
@@ -18,9 +19,10 @@ SCRIPT = """
 import hashlib, numpy as np
 from btlang.parser import parse_program
 from runtime import api
+from runtime.config import SimConfig
 tree = parse_program(open(PUSHER_FILE).read()).root
-res = api.simulate(tree, sims=24, seconds=10, seed=9)
-log = api.log_trajectory(tree, seconds=5, seed=9, scenario=3)
+res = api.simulate(tree, SimConfig(seconds=10), sims=24, seed=9)
+log = api.log_trajectory(tree, SimConfig(seconds=5), seed=9, scenario=3)
 print("HASH", hashlib.sha1(res.sum_dx.tobytes() + log.poses.tobytes() + log.prox.tobytes()).hexdigest())
 """
 
@@ -38,12 +40,12 @@ def test_one_thread_and_two_threads_identical():
 
 
 def test_bytecode_and_specialised_trajectories_identical():
-    a = api.log_trajectory(PUSHER, seconds=20, seed=2, scenario=1, backend="bytecode")
-    b = api.log_trajectory(PUSHER, seconds=20, seed=2, scenario=1, backend="specialised")
+    a = api.log_trajectory(PUSHER, SimConfig(seconds=20), seed=2, scenario=1, backend="bytecode")
+    b = api.log_trajectory(PUSHER, SimConfig(seconds=20), seed=2, scenario=1, backend="specialised")
     assert a.first_difference(b) is None
     assert a.meta["sum_dx"] == b.meta["sum_dx"]
-    ra = api.simulate(PUSHER, sims=4, seconds=20, seed=2, backend="bytecode")
-    rb = api.simulate(PUSHER, sims=4, seconds=20, seed=2, backend="specialised")
+    ra = api.simulate(PUSHER, SimConfig(seconds=20), sims=4, seed=2, backend="bytecode")
+    rb = api.simulate(PUSHER, SimConfig(seconds=20), sims=4, seed=2, backend="specialised")
     assert np.array_equal(ra.sum_dx, rb.sum_dx)
     assert hashlib.sha1(a.poses.tobytes()).digest() == hashlib.sha1(b.poses.tobytes()).digest()
 
@@ -52,7 +54,6 @@ def test_one_long_launch_equals_many_one_tick_launches():
     """Guards against optimiser bugs that carry field values across ticks inside one kernel launch."""
     from btlang.ast import with_prefix
     from btlang.gp import random_tree_of_size
-    from runtime.config import SimConfig
     from runtime.simulator import Simulator
 
     rng = np.random.default_rng(5)
@@ -75,7 +76,7 @@ def test_controller_in_the_simulator_matches_reference_on_logged_sensors():
 
     rng = np.random.default_rng(11)
     for tree in [with_prefix(random_tree_of_size(rng, 50, 10)), PUSHER]:
-        log = api.log_trajectory(tree, seconds=8, seed=3, scenario=1)
+        log = api.log_trajectory(tree, SimConfig(seconds=8), seed=3, scenario=1)
         interp = Interpreter(tree)
         for r in range(log.robots):
             state = interp.new_state()
@@ -100,10 +101,10 @@ def test_many_simulations_run_in_batches_with_the_same_results(monkeypatch):
 
     tree = parse("(sel avoiding (seq (movcv vgoal 1 10) (prob 0.5)))")
     # 20 simulations in one batch, then in batches of 8, 8 and 4: one compiled size (32 slots)
-    whole = api.simulate(tree, seconds=2, sims=20, seed=3)
-    counts = api.tick_counts(tree, sims=20, seconds=2, seed=3)
+    whole = api.simulate(tree, SimConfig(seconds=2), sims=20, seed=3)
+    counts = api.tick_counts(tree, SimConfig(seconds=2), sims=20, seed=3)
     monkeypatch.setattr(api, "MAX_BATCH", 8)
-    batched = api.simulate(tree, seconds=2, sims=20, seed=3)
+    batched = api.simulate(tree, SimConfig(seconds=2), sims=20, seed=3)
     assert np.array_equal(batched.f_raw, whole.f_raw) and np.array_equal(batched.sum_dx, whole.sum_dx)
     assert len(batched.f_raw) == 20
-    assert np.array_equal(api.tick_counts(tree, sims=20, seconds=2, seed=3), counts)
+    assert np.array_equal(api.tick_counts(tree, SimConfig(seconds=2), sims=20, seed=3), counts)

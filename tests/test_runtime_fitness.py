@@ -8,6 +8,7 @@ import pytest
 
 from btlang.parser import parse_program
 from runtime import api
+from runtime.config import SimConfig
 from runtime.fitness import evo_fitness, raw_fitness
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -60,5 +61,5 @@ def test_penalty_and_derating_combine():
 
 def test_simulated_fitness_is_minus_sum_dx_over_time_and_speed():
     tree = parse_program((EXAMPLES / "pusher.bt").read_text()).root
-    res = api.simulate(tree, sims=3, seconds=10, seed=1)
+    res = api.simulate(tree, SimConfig(seconds=10), sims=3, seed=1)
     assert np.allclose(res.f_raw, -res.sum_dx.astype(np.float64) / (10 * 0.13))

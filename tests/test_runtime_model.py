@@ -23,7 +23,7 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 PUSHER = str(EXAMPLES / "pusher.bt")
 EXAMPLE = str(EXAMPLES / "model.json")
 BIG_FRISBEE = {"arena": {"frisbee_diameter": 0.4}}
-TINY = dict(robots=2, seconds=10, sims=8, seed=0)  # some of these 8 runs touch the frisbee
+TINY = SimConfig(robots=2, seconds=10)  # some of these 8 runs touch the frisbee
 
 
 def _write(tmp_path, text: str, name: str = "model.json") -> str:
@@ -144,11 +144,11 @@ def test_a_model_changes_the_simulation_and_no_model_does_not():
     from runtime import api
 
     tree = parse_file(PUSHER).root
-    today = api.simulate(tree, **TINY).sum_dx
+    today = api.simulate(tree, TINY, sims=8, seed=0).sum_dx
     assert np.any(today != 0)  # the test means something: the frisbee moved in some runs
-    np.testing.assert_array_equal(api.simulate(tree, **TINY, model=None).sum_dx, today)
-    np.testing.assert_array_equal(api.simulate(tree, **TINY, model={}).sum_dx, today)
-    bigger = api.simulate(tree, **TINY, model=BIG_FRISBEE).sum_dx
+    np.testing.assert_array_equal(api.simulate(tree, TINY.with_model(None), sims=8, seed=0).sum_dx, today)
+    np.testing.assert_array_equal(api.simulate(tree, TINY.with_model({}), sims=8, seed=0).sum_dx, today)
+    bigger = api.simulate(tree, TINY.with_model(BIG_FRISBEE), sims=8, seed=0).sum_dx
     assert not np.array_equal(bigger, today)
 
 
@@ -280,3 +280,18 @@ def test_any_model_file_is_applied_or_refused_with_a_clear_error(tmp_path_factor
         return
     assert config.ticks >= 1 and config.robot.diameter > 0 and config.controller.v_max > 0
     config.physics  # noqa: B018 (the profile with the overrides is whole)
+
+
+def test_a_run_builds_its_worlds_from_its_own_settings():
+    """EAConfig's worlds carry every world setting of the run and only a start differs on request."""
+    model = {"arena": {"frisbee_diameter": 0.4}, "physics": {"wheel_noise": 0.2}}
+    config = EAConfig(robots=5, seconds=7.5, profile="reality", start="mixed", real_profile="fast",
+                      real_start="random", swap_every=30.0, model=model)
+    evo = SimConfig(robots=5, seconds=7.5, profile="reality", start="mixed").with_model(model)
+    assert config.simulation() == evo and config.simulation() is config.simulation()
+    assert config.simulation("left") == replace(evo, start="left")
+    assert config.simulation("mixed") is config.simulation()
+    assert config.reality() == SimConfig(robots=5, seconds=30.0, profile="fast",
+                                         start="random").with_model(model)
+    assert config.reality().physics.wheel_noise == 0.2 and config.reality().ticks == 300
+    assert EAConfig.from_dict(config.to_dict()).simulation() == evo  # a checkpoint's config rebuilds them

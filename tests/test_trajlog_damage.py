@@ -8,13 +8,15 @@ import pytest
 from btlang.errors import BtlangError
 from btlang.parser import parse
 from runtime import api
+from runtime.config import SimConfig
 from runtime.trajlog import ARRAYS, TrajectoryLog
 
 
 @pytest.fixture(scope="module")
 def good(tmp_path_factory):
     path = tmp_path_factory.mktemp("log") / "good.npz"
-    api.log_trajectory(parse("(sel avoiding (movcv vgoal 1 0))"), robots=2, seconds=1).save(str(path))
+    tree = parse("(sel avoiding (movcv vgoal 1 0))")
+    api.log_trajectory(tree, SimConfig(robots=2, seconds=1)).save(str(path))
     return path
 
 

@@ -75,10 +75,10 @@ def run(args: argparse.Namespace) -> int:
         from runtime.api import tick_counts  # type: ignore[import-not-found]
     except ImportError as e:
         raise BtlangError(f"the simulator is not available (runtime.api: {e})") from None
-    from runtime.config import load_model
+    from runtime.config import SimConfig, load_model
 
     model = load_model(args.model) if args.model else None
-    counts = np.asarray(tick_counts(tree, sims=args.sims, robots=args.robots, seconds=args.seconds,
-                                    seed=args.seed, model=model))
+    world = SimConfig(robots=args.robots, seconds=args.seconds).with_model(model)
+    counts = np.asarray(tick_counts(tree, world, sims=args.sims, seed=args.seed))
     print("\n".join(report(tree, counts, args.sims)))
     return 0

@@ -40,10 +40,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def _logger(args: argparse.Namespace) -> equiv.Logger:
     from runtime.api import trajectory_logger
-    from runtime.config import load_model
+    from runtime.config import SimConfig, load_model
 
     model = load_model(args.model) if args.model else None
-    return trajectory_logger(args.robots, args.seconds, args.profile, args.backend, model=model)
+    world = SimConfig(robots=args.robots, seconds=args.seconds, profile=args.profile).with_model(model)
+    return trajectory_logger(world, args.backend)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -102,13 +102,18 @@ def _config(args: argparse.Namespace) -> EAConfig:
 def _check_simulation(config: EAConfig) -> None:
     """Reject bad simulator settings before anything is written: the flags' (UsageError),
     then the model's (BtlangError)."""
-    from runtime.config import SimConfig
+    from dataclasses import replace
 
-    for profile, start in ((config.profile, config.start), (config.real_profile, config.real_start)):
-        with flag_values():
-            sim = SimConfig(robots=config.robots, seconds=config.seconds, profile=profile, start=start)
-            sim.physics  # noqa: B018 (validates the profile name)
-        sim.with_model(config.model)
+    from runtime.config import profile
+
+    with flag_values():
+        for name in (config.profile, config.real_profile):
+            profile(name)
+        flags_only = replace(config, model={})
+        flags_only.simulation()
+        flags_only.reality()
+    config.simulation()
+    config.reality()
 
 
 def _open_link(network: dict | None) -> ZmqTransport | None:

@@ -88,18 +88,9 @@ def run(args: argparse.Namespace) -> int:
         model = randomised(model)
     from runtime import api
 
-    res = api.simulate(
-        tree,
-        robots=args.robots,
-        seconds=args.seconds,
-        sims=args.sims,
-        seed=args.seed,
-        profile=args.profile,
-        backend=args.backend,
-        arch=args.arch,
-        start=args.start,
-        model=model,
-    )
+    world = SimConfig(robots=args.robots, seconds=args.seconds, profile=args.profile,
+                      start=args.start).with_model(model)
+    res = api.simulate(tree, world, sims=args.sims, seed=args.seed, backend=args.backend, arch=args.arch)
     fitness = [float(x) for x in res.f_raw]
     ci95 = mean_ci95(fitness)[2]
     out = {
@@ -121,18 +112,8 @@ def run(args: argparse.Namespace) -> int:
         "start": args.start,
     }
     if args.log:
-        log = api.log_trajectory(
-            tree,
-            robots=args.robots,
-            seconds=args.seconds,
-            seed=args.seed,
-            scenario=0,
-            profile=args.profile,
-            backend=args.backend,
-            start=args.start,
-            arch=args.arch,
-            model=model,
-        )
+        log = api.log_trajectory(tree, world, seed=args.seed, scenario=0, backend=args.backend,
+                                 arch=args.arch)
         try:
             log.save(args.log)
         except OSError as e:

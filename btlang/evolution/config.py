@@ -9,17 +9,24 @@ overrides fields from its flags; checkpoints and the run store keep ``to_dict()`
 ``model`` holds a model file's overrides (``runtime.config.load_model``; ``--model FILE``)
 for every simulation of the run, evaluations and real swarm alike; it is saved with the
 rest, so ``--resume`` simulates the same robots.
+
+The fields are the run's settings as saved (flat, so checkpoints and stores of every version
+read back); the worlds the run simulates are built from them once, as typed values:
+``simulation()`` (the islands' evaluations), ``reality()`` (the in-swarm experiment) and
+``derating_budget`` (the fitness derating's node budget). Every stage reads those, never the
+loose fields.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field, fields, replace
+from functools import cached_property
 from typing import Any
 
 from btlang.config import DEFAULT_CONTROLLER
 from btlang.errors import BtlangError
-from runtime.config import MAX_ROBOTS
+from runtime.config import MAX_ROBOTS, SimConfig
 
 # Island numbers are 0..MAX_ISLAND: an id is island * 10**9 + serial and must fit in SQLite's
 # 64-bit integers, and a migrant from a higher island is refused on the wire.
@@ -163,6 +170,35 @@ class EAConfig:
         if self.generations is not None:
             return self.generations
         return math.ceil(self.minutes * 60.0 / self.seconds_per_generation - 1e-9)
+
+    def simulation(self, start: str | None = None) -> SimConfig:
+        """The world every evaluation simulates: the run's robots, seconds, profile and model,
+        robots starting as ``start`` (default: the run's ``start``)."""
+        world = self._simulation
+        return world if start is None or start == world.start else replace(world, start=start)
+
+    def reality(self) -> SimConfig:
+        """The world of the in-swarm experiment: the run's robots and model under ``real_profile``,
+        ``real_start`` poses, one segment (``swap_every`` seconds) per simulation."""
+        return self._reality
+
+    @cached_property
+    def _simulation(self) -> SimConfig:
+        return SimConfig(robots=self.robots, seconds=self.seconds, profile=self.profile,
+                         start=self.start).with_model(self.model)
+
+    @cached_property
+    def _reality(self) -> SimConfig:
+        return SimConfig(robots=self.robots, seconds=self.swap_every, profile=self.real_profile,
+                         start=self.real_start).with_model(self.model)
+
+    @property
+    def derating_budget(self) -> int:
+        """The node budget of the fitness derating (``runtime.fitness.evo_fitness``): ``budget``,
+        unless the model sets the controller's ``memory_budget_nodes`` (evolved trees stay
+        within ``size_limit`` either way)."""
+        controller = self.model.get("controller", {})
+        return int(controller.get("memory_budget_nodes", self.budget))
 
     @property
     def batch(self) -> int:

@@ -8,7 +8,7 @@ simulator is compiled once; a call only uploads the trees (identical trees are u
 once and shared through ``tree_of_sim``). The in-process driver passes ALL islands'
 trees in one call, so one generation is one simulator launch (or a few, when more
 simulations are asked for than ``max_sims``). The simulator's robot, arena, controller
-and physics numbers are ``config.model``'s (``SimConfig.with_model``; empty: the defaults).
+and physics numbers are those of ``config.simulation()`` (the run's model applied).
 """
 
 from __future__ import annotations
@@ -45,12 +45,9 @@ def run_simulator(config: EAConfig, max_sims: int, start: str) -> Simulator:
     ``max_sims`` simulations of at most ``islands * pop`` distinct trees (a generation never
     holds more, whatever the evaluations per individual). The EA's evaluator and the fresh step
     build theirs here, so that with the same ``max_sims`` they share one compiled module."""
-    from runtime.config import SimConfig
     from runtime.simulator import Simulator
 
-    sim_config = SimConfig(robots=config.robots, seconds=config.seconds, profile=config.profile,
-                           start=start).with_model(config.model)
-    return Simulator(sim_config, max_sims, backend=config.backend, arch=config.arch,
+    return Simulator(config.simulation(start), max_sims, backend=config.backend, arch=config.arch,
                      max_trees=min(max_sims, config.islands * config.pop))
 
 
@@ -59,10 +56,7 @@ class SimulatorEvaluator:
         self.config = config
         self.max_sims = int(max_sims)
         self.simulator = run_simulator(config, self.max_sims, config.start)
-        # The derating's budget: EAConfig.budget, unless the model sets the controller's
-        # memory_budget_nodes (the size limit of evolved trees stays EAConfig.size_limit).
-        controller = config.model.get("controller", {})
-        self.budget = int(controller.get("memory_budget_nodes", config.budget))
+        self.budget = config.derating_budget
         self.simulations = 0  # simulations run so far
         self.seconds = 0.0  # wall time spent in the simulator
 

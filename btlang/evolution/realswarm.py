@@ -74,16 +74,13 @@ def frisbee_sum_dx(log: TrajectoryLog) -> float:
 
 class RealSwarm:
     def __init__(self, config: EAConfig, log_dir: str | Path | None = None):
-        from runtime.config import SimConfig
         from runtime.simulator import Simulator
 
         self.config = config
-        self.sim_config = SimConfig(robots=config.robots, seconds=config.swap_every,
-                                    profile=config.real_profile,
-                                    start=config.real_start).with_model(config.model)
+        self.sim_config = config.reality()
         self.simulator = Simulator(self.sim_config, 1, backend=config.backend, arch=config.arch,
                                    max_trees=config.robots)
-        self.ticks = round(config.swap_every / self.sim_config.dt)
+        self.ticks = self.sim_config.ticks
         self.scenario = real_scenario_id(config.seed)
         self.log_dir = Path(log_dir) if log_dir is not None else None
         self.segments: list[Segment] = []
