@@ -34,6 +34,8 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/simulator.py
 	$(BIN)/python benchmarks/reducer.py
 	$(BIN)/python benchmarks/evolution.py
+	$(BIN)/python benchmarks/analysis.py
+	$(BIN)/python benchmarks/tune.py
 
 # Mutation testing (slow, not in CI): the modules and tests named in pyproject.toml [tool.mutmut].
 mutate: $(STAMP)

@@ -285,6 +285,9 @@ class Simulator:
             "profile": self.config.profile,
             "backend": self.backend,
             "sum_dx": float(mod.sum_dx.to_numpy()[k]),
+            # the sizes the behaviour metrics need (btlang.analysis.metrics), as this world has them
+            "robot_radius": self.config.robot.radius,
+            "frisbee_radius": self.config.arena.frisbee_radius,
         }
         return TrajectoryLog(
             poses=poses,

@@ -1,12 +1,12 @@
 """Imports run one way: core (the node table, AST, parser, interpreter, reducer, GP operators) ->
-codegen (controller backends) -> runtime (the swarm world) -> evolution -> cli, as drawn in
+codegen (controller backends) -> runtime (the swarm world) -> evolution -> analysis -> cli, as drawn in
 docs/architecture.md. Every import counts, the ones inside functions too."""
 
 import ast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-RANK = {"core": 0, "codegen": 1, "runtime": 2, "evolution": 3, "cli": 4}
+RANK = {"core": 0, "codegen": 1, "runtime": 2, "evolution": 3, "analysis": 4, "cli": 5}
 
 
 def stage(module: str) -> str | None:
@@ -15,7 +15,7 @@ def stage(module: str) -> str | None:
         return "runtime"
     if parts[0] != "btlang":
         return None
-    return parts[1] if len(parts) > 1 and parts[1] in ("codegen", "evolution", "cli") else "core"
+    return parts[1] if len(parts) > 1 and parts[1] in ("codegen", "evolution", "analysis", "cli") else "core"
 
 
 def imports() -> list[tuple[str, str]]:

@@ -1,4 +1,4 @@
-"""``btc runs``: query run stores (list, show, best, export).
+"""``btc runs``: query run stores (list, show, best, export, group).
 
 Pipeline stage: after (or during) ``btc evolve`` / ``btc island``. RUN is a run
 directory (holding ``run.sqlite``), the database file itself, or a folder of
@@ -64,6 +64,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                    help="what to export (default population: every individual of every generation, "
                         "with its tree; individuals: each individual once)")
     p.add_argument("-o", "--output", metavar="FILE", help="write to FILE (atomically) instead of stdout")
+    p = sub.add_parser("group", help="sort a segment's controllers into functionally identical groups")
+    add_group_arguments(p)
+
+
+def add_group_arguments(p: argparse.ArgumentParser) -> None:
+    from btlang.cli.analysis_options import add_output_arguments
+    from btlang.cli.arguments import duration
+    from btlang.reducer import equiv
+
+    p.add_argument("run", metavar="DIR", help="a run directory (btc evolve with the real swarm)")
+    p.add_argument("--segment", type=int, metavar="K", help="the real-swarm segment (default: the last)")
+    p.add_argument("--seeds", type=int, default=equiv.DEFAULT_SEEDS, metavar="N",
+                   help=f"number of seeds (default {equiv.DEFAULT_SEEDS}, as btc equiv)")
+    p.add_argument("--first-seed", type=int, default=0, metavar="S", help="seeds are S..S+N-1 (default 0)")
+    p.add_argument("--seconds", type=duration, metavar="T",
+                   help="simulated seconds per run (default: the run's swap_every, one segment)")
+    p.add_argument("--robots", type=int, metavar="N", help="swarm size (default: the run's)")
+    p.add_argument("--backend", default="bytecode", help="simulator backend (default bytecode)")
+    p.add_argument("--status", action="store_true", help="also compare the root status of every robot")
+    add_output_arguments(p, figure=None)
 
 
 def open_stores(run: str) -> list[RunStore]:
@@ -273,8 +293,40 @@ def cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_group(args: argparse.Namespace) -> int:
+    from btlang.analysis import group
+    from btlang.analysis.progress import progress, stoppable
+    from btlang.analysis.tables import Row
+    from btlang.cli.analysis_options import check_outputs, write_outputs
+
+    if args.seeds < 1 or (args.robots is not None and args.robots < 1) or \
+            (args.seconds is not None and args.seconds <= 0):
+        raise UsageError("--seeds and --robots must be at least 1 and --seconds positive")
+    check_outputs(args, [args.run])
+    seeds = list(range(args.first_seed, args.first_seed + args.seeds))
+    segment = group.read_segment(args.run, args.segment)
+    with stoppable(), progress(len(segment.controllers) * len(seeds), "simulating controllers") as advance:
+        found = group.group(segment, seeds, args.seconds, args.robots, args.backend, args.status, advance)
+    world = found.world
+    robots = sum(c.robots for c in segment.controllers)
+    rows: list[Row] = [{"group": k, "id": c.id, "robots": c.robots}
+                       for k, g in enumerate(found.groups, 1) for c in g]
+    title = (f"segment {segment.segment} of {args.run} (f {_fmt(segment.f_real)}): "
+             f"{len(segment.controllers)} distinct controller(s) on {robots} robots, "
+             f"{len(found.groups)} functional group(s) over {len(seeds)} seeds "
+             f"({world.robots} robots, {world.seconds:g} s, {world.profile} profile, {world.start} start)")
+    groups = [{"group": k, "robots": sum(c.robots for c in g),
+               "controllers": [{"id": c.id, "robots": c.robots, "tree": c.tree} for c in g]}
+              for k, g in enumerate(found.groups, 1)]
+    write_outputs(args, rows, ["group", "id", "robots"], title=title, run=args.run,
+                  segment=segment.segment, f_real=segment.f_real, seeds=seeds, groups=groups,
+                  world={"robots": world.robots, "seconds": world.seconds, "profile": world.profile,
+                         "start": world.start, "backend": args.backend, "status": args.status})
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
-    actions = {"list": cmd_list, "show": cmd_show, "best": cmd_best, "export": cmd_export}
+    actions = {"list": cmd_list, "show": cmd_show, "best": cmd_best, "export": cmd_export, "group": cmd_group}
     if args.runs_command is None:
-        raise UsageError("expected an action: list, show RUN, best RUN or export RUN --csv")
+        raise UsageError("expected an action: list, show RUN, best RUN, export RUN --csv or group DIR")
     return actions[args.runs_command](args)

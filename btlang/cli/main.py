@@ -33,7 +33,12 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "evolve": ("btlang.cli.cmd_evolve", "evolve frisbee-pushing controllers (island-model GP)"),
     "island": ("btlang.cli.cmd_island", "run one island that migrates over ZeroMQ"),
     "keys": ("btlang.cli.cmd_keys", "make the swarm's CURVE keys for authenticated migration"),
-    "runs": ("btlang.cli.cmd_runs", "query a run store: list, show, best, export"),
+    "runs": ("btlang.cli.cmd_runs", "query a run store: list, show, best, export, group"),
+    "metrics": ("btlang.cli.cmd_metrics", "behaviour metrics of trajectory logs or a run's segments"),
+    "som": ("btlang.cli.cmd_som", "cluster real-swarm segments on their metrics with a self-organising map"),
+    "perturb": ("btlang.cli.cmd_perturb", "fitness against starting distance from the frisbee (Figure 4a)"),
+    "scale": ("btlang.cli.cmd_scale", "fitness against swarm size (Figure 4b)"),
+    "tune": ("btlang.cli.cmd_tune", "tune a tree's constants with CMA-ES and compare (Table 3)"),
 }
 
 

@@ -594,6 +594,12 @@ class RunStore:
         rows = self._rows("SELECT * FROM segments ORDER BY segment")
         return [dict(r, trees=json.loads(r["trees"])) for r in rows]
 
+    def first_id_of_tree(self, tree: str) -> int | None:
+        """The smallest id of an individual with this evolved tree text (the paper names a
+        controller by its id), or None when no individual has it."""
+        row = self._rows("SELECT MIN(id) FROM individuals WHERE tree = ?", (tree,))[0]
+        return None if row[0] is None else int(row[0])
+
     def best(self, island: int | None = None, generation: int | None = None) -> dict[str, Any] | None:
         """The fittest recorded individual: the ``best_id`` of ``island`` at ``generation``
         (default: each island's last generation), the highest best_fitness across islands

@@ -1,0 +1,305 @@
+"""Tuning a tree's constants (the paper's section 4.3, Table 3; docs/analysis.md).
+
+A tree's *tunable constants* are its real-valued parameters (node-table kinds K, A and P, found
+through ``btlang.gp.operators.arg_codes`` as the genetic operators find them), numbered by node as
+``btc show`` numbers nodes (preorder from 1) and by argument position within the node (from 1).
+``substitute`` puts a vector of values in their places (rounded to ``DIGITS`` significant digits
+and clipped to the kind's legal range, so the tree that was scored is the tree that is printed).
+
+``cma_maximise`` is the kept optimiser: CMA-ES (``cma``) on standardised variables
+x_i = value_i / scale_i, scale_i = max(|original_i|, ``SCALE_FLOOR[kind]``), inside the legal
+ranges, seeded, stopped after a budget of evaluations. ``SwarmObjective`` is the swarm fitness it
+tunes for: every candidate of every generation on the same ``sims`` scenarios (common random
+numbers: tuning seed, scenario ids 0..sims-1; with ``resample``, generation g on ids
+g*sims .. (g+1)*sims-1 instead), (1-w)·mean f_raw(R robots) + w·mean f_raw(1 robot).
+``compare`` is the before/after verdict: Welch's t-test (scipy) on fresh runs.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from btlang.ast import Node, iter_preorder
+from btlang.errors import BtlangError
+from btlang.gp.operators import arg_codes
+from btlang.nodes import PARAM_RANGES
+
+TUNABLE_KINDS = ("K", "A", "P")  # real constants, angles, probabilities (N, a count, is not tuned)
+SCALE_FLOOR = {"K": 1.0, "A": 10.0, "P": 0.1}  # the smallest unit a variable is standardised by
+DIGITS = 4  # significant digits kept in tuned values
+UNITS = {"K": "", "A": "degrees", "P": "probability"}
+
+
+@dataclass(frozen=True)
+class Constant:
+    """One tunable constant: the ``arg``-th argument (from 1) of node ``node`` (preorder from 1,
+    ``btc show``'s numbering), of kind ``code`` (K, A or P), with its value in the tree."""
+
+    node: int
+    arg: int
+    code: str
+    op: str
+    value: float
+
+    @property
+    def name(self) -> str:
+        return f"node {self.node} arg {self.arg}"
+
+    @property
+    def bounds(self) -> tuple[float, float]:
+        lo, hi = PARAM_RANGES[self.code]
+        return float(lo), float(hi)
+
+    @property
+    def scale(self) -> float:
+        return max(abs(self.value), SCALE_FLOOR[self.code])
+
+
+def tunable_constants(tree: Node, nodes: Sequence[int] | None = None) -> list[Constant]:
+    """The tree's tunable constants in preorder (argument order within a node); with ``nodes``
+    (``btc show`` numbers), only those of these nodes. A BtlangError for a node number outside the
+    tree or a chosen node without constants."""
+    flat = list(iter_preorder(tree))
+    if nodes is not None:
+        for k in nodes:
+            if not 1 <= k <= len(flat):
+                raise BtlangError(f"--nodes {k}: the tree has {len(flat)} nodes (btc show numbers them 1..)")
+    chosen = None if nodes is None else set(nodes)
+    out: list[Constant] = []
+    for i, n in enumerate(flat, start=1):
+        if chosen is not None and i not in chosen:
+            continue
+        found = [Constant(i, j, code, n.op, float(a)) for j, (code, a) in
+                 enumerate(zip(arg_codes(n), n.args, strict=True), start=1) if code in TUNABLE_KINDS]
+        if chosen is not None and not found:
+            raise BtlangError(f"--nodes {i}: node {i} ({n.op}) has no constants to tune")
+        out.extend(found)
+    return out
+
+
+def round_value(code: str, x: float, digits: int = DIGITS) -> float:
+    """``x`` to ``digits`` significant digits, clipped to kind ``code``'s legal range (no -0)."""
+    if not math.isfinite(x):
+        raise ValueError(f"non-finite constant {x!r}")
+    lo, hi = PARAM_RANGES[code]
+    if x != 0.0:
+        x = round(x, digits - 1 - math.floor(math.log10(abs(x))))
+    return min(max(float(x), float(lo)), float(hi)) + 0.0
+
+
+def substitute(tree: Node, constants: Sequence[Constant], values: Sequence[float],
+               rounded: bool = True) -> Node:
+    """``tree`` with each constant replaced by its value (``rounded``: by ``round_value``); every
+    other argument, node and randomness key is kept (unchanged subtrees are the same objects)."""
+    if len(constants) != len(values):
+        raise ValueError(f"{len(values)} values for {len(constants)} constants")
+    where: dict[int, dict[int, float]] = {}
+    for c, v in zip(constants, values, strict=True):
+        where.setdefault(c.node, {})[c.arg] = round_value(c.code, float(v)) if rounded else float(v)
+    counter = [0]
+
+    def walk(n: Node) -> Node:
+        counter[0] += 1
+        mine = where.get(counter[0])
+        args = list(n.args)
+        changed = False
+        for i, a in enumerate(n.args):
+            new: Node | float
+            if isinstance(a, Node):
+                new = walk(a)
+            elif mine is not None and i + 1 in mine:
+                new = mine[i + 1]
+            else:
+                continue
+            if new is not a:
+                args[i] = new
+                changed = True
+        return n.with_args(tuple(args)) if changed else n
+
+    return walk(tree)
+
+
+# -- the optimiser -----------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Generation:
+    """One CMA-ES generation: evaluations so far, the best and mean objective of its candidates,
+    the step size, and the distribution mean (in the caller's units)."""
+
+    evals: int
+    best: float
+    mean: float
+    sigma: float
+    centre: tuple[float, ...]
+
+
+@dataclass
+class OptimResult:
+    """The tuned values (the final distribution mean, in the caller's units), the best candidate
+    seen with its objective, the history, and why the loop ended."""
+
+    values: list[float]
+    best_values: list[float]
+    best_objective: float
+    evals: int
+    history: list[Generation] = field(default_factory=list)
+    stop: str = ""
+
+
+def cma_maximise(objective: Callable[[np.ndarray, int], np.ndarray], x0: Sequence[float],
+                 scales: Sequence[float], bounds: Sequence[tuple[float, float]], *, evals: int,
+                 seed: int, sigma0: float = 0.5, popsize: int | None = None,
+                 on_generation: Callable[[Generation], None] | None = None) -> OptimResult:
+    """Maximise ``objective(values [popsize, n], generation) -> [popsize]`` with CMA-ES, searching
+    x = values / scales from x0 / scales with step ``sigma0`` inside ``bounds`` (caller's units),
+    for at most ``evals`` evaluations (whole generations: it stops before one would exceed the
+    budget, but always runs one). ``seed`` (>= 0) makes it reproducible (cma's seed is seed + 1:
+    cma reads 0 as "from the clock")."""
+    import cma
+
+    scale = np.asarray(scales, dtype=np.float64)
+    start = np.asarray(x0, dtype=np.float64) / scale
+    n = len(start)
+    if n == 0:
+        raise BtlangError("there are no constants to tune")
+    if seed < 0:
+        raise ValueError("seed must be >= 0")
+    lo = [b[0] / s for b, s in zip(bounds, scale, strict=True)]
+    hi = [b[1] / s for b, s in zip(bounds, scale, strict=True)]
+    opts: dict[str, Any] = {"seed": seed + 1, "verbose": -9, "bounds": [lo, hi], "maxfevals": evals,
+                            "verb_log": 0, "verb_disp": 0, "tolfun": 0, "tolfunhist": 0, "tolx": 1e-9}
+    if popsize is not None:
+        opts["popsize"] = popsize
+    if n == 1:  # cma 4.5 fails on a bounded one-dimensional problem: add a variable nothing reads
+        start = np.append(start, 0.0)
+        opts["bounds"] = [lo + [-1.0], hi + [1.0]]
+    es = cma.CMAEvolutionStrategy(list(start), sigma0, opts)
+    history: list[Generation] = []
+    best_x: np.ndarray = start[:n].copy()
+    best_f = -math.inf
+    generation = 0
+    while True:
+        if generation and es.countevals + es.popsize > evals:
+            stop = "budget"
+            break
+        stopped = es.stop()
+        if stopped:
+            stop = ", ".join(str(k) for k in stopped)
+            break
+        xs = np.asarray(es.ask(), dtype=np.float64)
+        values = xs[:, :n] * scale
+        f = np.asarray(objective(values, generation), dtype=np.float64).reshape(-1)
+        if len(f) != len(xs) or not np.all(np.isfinite(f)):
+            raise BtlangError("the objective gave a missing or non-finite value")
+        es.tell(list(xs), list(-f))
+        k = int(np.argmax(f))
+        if f[k] > best_f:
+            best_f, best_x = float(f[k]), values[k].copy()
+        centre = np.asarray(es.result.xfavorite, dtype=np.float64)[:n] * scale
+        gen = Generation(int(es.countevals), float(f[k]), float(np.mean(f)), float(es.sigma),
+                         tuple(float(v) for v in centre))
+        history.append(gen)
+        if on_generation is not None:
+            on_generation(gen)
+        generation += 1
+    centre = np.asarray(es.result.xfavorite, dtype=np.float64)[:n] * scale
+    return OptimResult([float(v) for v in centre], [float(v) for v in best_x], best_f,
+                       int(es.countevals), history, stop)
+
+
+# -- the swarm objective -----------------------------------------------------------------------
+
+def batch_fitness(simulator: Any, trees: Sequence[Node], runs: int, seed: int, first: int = 0
+                  ) -> np.ndarray:
+    """f_raw [len(trees), runs]: every tree on scenarios first..first+runs-1 under ``seed`` (the
+    same scenarios for every tree), as few launches of ``simulator`` as its size allows."""
+    trees = list(trees)
+    per = min(simulator.max_trees, simulator.max_sims // runs)  # trees per launch (0: a tree needs several)
+    out = np.empty((len(trees), runs), dtype=np.float64)
+    if per:  # whole trees per launch
+        for lo in range(0, len(trees), per):
+            part = trees[lo:lo + per]
+            tos = np.repeat(np.arange(len(part)), runs)
+            ids = np.tile(np.arange(first, first + runs, dtype=np.uint32), len(part))
+            res = simulator.evaluate(part, tos, ids, seed)
+            out[lo:lo + len(part)] = np.asarray(res.f_raw, dtype=np.float64).reshape(len(part), runs)
+        return out
+    for k, t in enumerate(trees):  # more runs than one launch holds: one tree at a time, in chunks
+        for lo in range(0, runs, simulator.max_sims):
+            hi = min(runs, lo + simulator.max_sims)
+            ids = np.arange(first + lo, first + hi, dtype=np.uint32)
+            res = simulator.evaluate([t], np.zeros(hi - lo, np.int64), ids, seed)
+            out[k, lo:hi] = res.f_raw
+    return out
+
+
+class SwarmObjective:
+    """The tuning objective of candidate trees, generation by generation: every candidate runs on
+    scenarios 0..sims-1 under ``seed`` (common random numbers: a deterministic objective); with
+    ``resample``, generation g's candidates share scenarios g*sims .. (g+1)*sims-1 instead (a new
+    draw each generation, common within it), scored
+    (1-w)·mean f_raw(swarm) + w·mean f_raw(one robot). ``simulator`` is called with the swarm
+    size and returns a reusable ``Simulator``."""
+
+    def __init__(self, simulator: Callable[[int], Any], robots: int, sims: int, seed: int,
+                 single_weight: float = 0.0, resample: bool = False):
+        if not 0.0 <= single_weight <= 1.0:
+            raise ValueError("single_weight must be in [0, 1]")
+        self.simulator = simulator
+        self.robots = robots
+        self.sims = sims
+        self.seed = seed
+        self.single_weight = single_weight
+        self.resample = resample
+        self.simulations = 0
+
+    def __call__(self, trees: Sequence[Node], generation: int) -> np.ndarray:
+        first = generation * self.sims if self.resample else 0
+        w = self.single_weight
+        total = np.zeros(len(trees))
+        for robots, weight in ((self.robots, 1.0 - w), (1, w)):
+            if weight == 0.0:
+                continue
+            f = batch_fitness(self.simulator(robots), trees, self.sims, self.seed, first)
+            self.simulations += f.size
+            total += weight * f.mean(axis=1)
+        return total
+
+
+# -- the comparison --------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Comparison:
+    """Before/after on the same fresh runs: means, sample stds (ddof 1), 95% half-widths of the
+    means, and Welch's t (after minus before) with its two-sided p."""
+
+    n: int
+    mean_before: float
+    std_before: float
+    ci95_before: float
+    mean_after: float
+    std_after: float
+    ci95_after: float
+    t: float
+    p: float
+
+
+def compare(before: Sequence[float] | np.ndarray, after: Sequence[float] | np.ndarray) -> Comparison:
+    """Welch's unequal-variance t-test of ``after`` against ``before`` (scipy.stats.ttest_ind)."""
+    from scipy import stats
+
+    from btlang.stats import mean_ci95
+
+    b = np.asarray(before, dtype=np.float64).reshape(-1)
+    a = np.asarray(after, dtype=np.float64).reshape(-1)
+    if len(a) < 2 or len(b) < 2:
+        raise BtlangError("a comparison needs at least 2 runs of each tree")
+    mb, sb, cb = mean_ci95(b)
+    ma, sa, ca = mean_ci95(a)
+    res = stats.ttest_ind(a, b, equal_var=False)
+    return Comparison(len(b), mb, sb, cb, ma, sa, ca, float(res.statistic), float(res.pvalue))

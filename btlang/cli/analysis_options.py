@@ -1,0 +1,53 @@
+"""Flags and output shared by the analysis commands (``btc metrics``, ``som``, ``perturb``,
+``scale``, ``tune``, ``runs group``): a printed table, ``--json PATH`` and ``--csv PATH`` copies of
+it, and a figure (``-o FIG``, .png or .svg), each written whole and never over an input or a run's
+files (docs/analysis.md)."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from btlang.analysis.figures import figure_format
+from btlang.analysis.tables import Row, format_table, write_csv, write_json
+from btlang.cli.outputs import guard_output
+
+
+def add_output_arguments(parser: argparse.ArgumentParser, figure: str | None) -> None:
+    """``--json``, ``--csv`` and, when the command draws, ``-o/--output`` (default ``figure``)."""
+    if figure is not None:
+        parser.add_argument("-o", "--output", metavar="FIG", default=figure,
+                            help=f"figure to write, .png or .svg (default {figure})")
+        parser.add_argument("--no-figure", action="store_true", help="print and write tables only")
+    parser.add_argument("--json", metavar="PATH", help="also write the table as JSON")
+    parser.add_argument("--csv", metavar="PATH", help="also write the table as CSV")
+
+
+def check_outputs(args: argparse.Namespace, inputs: Sequence[str | None]) -> None:
+    """Refuse bad output paths (bad usage) before any work is done."""
+    output = None if getattr(args, "no_figure", True) else getattr(args, "output", None)
+    if output is not None:
+        figure_format(output)
+    for path in (output, args.json, args.csv):
+        if path is not None:
+            guard_output(path, inputs)
+
+
+def write_outputs(args: argparse.Namespace, rows: Sequence[Row], columns: Sequence[str],
+                  draw: Callable[[str], None] | None = None, title: str | None = None,
+                  digits: int = 4, **extra: Any) -> None:
+    """Print the table, write ``--json``/``--csv`` and (``draw(path)``) the figure, saying what was
+    written."""
+    if title:
+        print(title)
+    print(format_table(rows, columns, digits))
+    if args.json:
+        write_json(args.json, rows, columns, **extra)
+        print(f"wrote {args.json}")
+    if args.csv:
+        write_csv(args.csv, rows, columns)
+        print(f"wrote {args.csv}")
+    if draw is not None and not getattr(args, "no_figure", True):
+        draw(args.output)
+        print(f"wrote {args.output}")

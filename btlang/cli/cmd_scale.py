@@ -1,0 +1,76 @@
+"""``btc scale TREE``: fitness against swarm size, with the linear reference n·f(1) and the range
+where scaling is superlinear (the paper's Figure 4b; docs/analysis.md)."""
+
+from __future__ import annotations
+
+import argparse
+
+from btlang.cli.analysis_options import add_output_arguments, check_outputs, write_outputs
+from btlang.cli.arguments import duration
+from btlang.errors import UsageError
+from btlang.parser import parse_file
+
+COLUMNS = ["robots", "mean", "std", "ci95", "linear", "superlinear"]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from btlang.cli.cmd_sim import MODEL_WHAT
+    from runtime.config import PROFILES
+
+    parser.add_argument("file", metavar="TREE", help="a .bt file (run as written, prefix included)")
+    parser.add_argument("--robots", default="1-16", metavar="SIZES",
+                        help="swarm sizes: a range and/or list, e.g. 1-16 or 1,2,4,8 (default 1-16)")
+    parser.add_argument("--runs", type=int, default=1000, help="simulations per size (default 1000)")
+    parser.add_argument("--seconds", type=duration, default=60.0, help="simulated time per run (default 60)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0; scenarios 0..runs-1)")
+    parser.add_argument("--profile", choices=sorted(PROFILES), default="fast", help="physics profile")
+    parser.add_argument("--model", metavar="FILE", help=f"a JSON model file overriding {MODEL_WHAT}")
+    add_output_arguments(parser, figure="scale.png")
+
+
+def draw(rows: list[dict], span: tuple[int, int] | None, title: str, path: str) -> None:
+    from btlang.analysis.figures import COLOURS, new_figure, save_figure
+
+    with new_figure() as (fig, ax):
+        n = [r["robots"] for r in rows]
+        ax.errorbar(n, [r["mean"] for r in rows], yerr=[r["ci95"] or 0.0 for r in rows], fmt="o-",
+                    color=COLOURS[0], capsize=3, label="mean fitness, 95% interval")
+        linear = [(r["robots"], r["linear"]) for r in rows if r["linear"] is not None]
+        if linear:
+            ax.plot(*zip(*linear, strict=True), "--", color="0.4", label="linear reference n·f(1)")
+        if span is not None:
+            ax.axvspan(span[0] - 0.5, span[1] + 0.5, color=COLOURS[2], alpha=0.12,
+                       label=f"superlinear, n = {span[0]}..{span[1]}")
+        ax.set_xlabel("swarm size n (robots)")
+        ax.set_ylabel("fitness f (dimensionless)")
+        ax.set_xticks(n)
+        ax.set_title(title)
+        ax.legend(loc="upper left")
+        save_figure(fig, path)
+
+
+def run(args: argparse.Namespace) -> int:
+    from btlang.analysis.progress import progress, stoppable
+    from btlang.analysis.scaling import parse_sizes, scale, superlinear_range
+    from runtime.config import SimConfig, load_model
+
+    try:
+        sizes = parse_sizes(args.robots)
+    except ValueError as e:
+        raise UsageError(f"--robots {args.robots}: {e}") from None
+    if args.runs < 2:
+        raise UsageError("--runs must be at least 2 (an interval needs two runs)")
+    check_outputs(args, [args.file, args.model])
+    tree = parse_file(args.file).root
+    world = SimConfig(seconds=args.seconds, profile=args.profile).with_model(
+        load_model(args.model) if args.model else None)
+    with stoppable(), progress(len(sizes), "swarm sizes") as advance:
+        rows = scale(tree, sizes, args.runs, args.seed, world, advance)
+    span = superlinear_range(rows)
+    summary = (f"superlinear for n = {span[0]}..{span[1]}" if span else
+               "superlinear at no size from 2 up" if 1 in sizes else "no linear reference (size 1 not run)")
+    title = f"{args.file}: {args.runs} runs per size, {args.seconds:g} s, seed {args.seed}"
+    write_outputs(args, rows, COLUMNS, draw=lambda path: draw(rows, span, title, path),
+                  title=f"{title}\n{summary}", superlinear_range=list(span) if span else None,
+                  file=args.file, runs=args.runs, seconds=args.seconds, seed=args.seed, profile=args.profile)
+    return 0
