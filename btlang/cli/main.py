@@ -25,6 +25,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "show": ("btlang.cli.cmd_show", "show a tree as a numbered outline or Graphviz DOT"),
     "tick": ("btlang.cli.cmd_tick", "tick a tree on given sensor values (single-robot debugger)"),
     "reduce": ("btlang.cli.cmd_reduce", "simplify a tree with identity rules (--explain)"),
+    "explain": ("btlang.cli.cmd_explain", "state a tree as a piecewise control law (--check N verifies it)"),
     "equiv": ("btlang.cli.cmd_equiv", "check two trees behave identically in simulation"),
     "coverage": ("btlang.cli.cmd_coverage", "report nodes never ticked over many simulations"),
     "compile": ("btlang.cli.cmd_compile", "emit the specialised Taichi code for a tree"),
