@@ -35,6 +35,9 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "island": ("btlang.cli.cmd_island", "run one island that migrates over ZeroMQ"),
     "keys": ("btlang.cli.cmd_keys", "make the swarm's CURVE keys for authenticated migration"),
     "runs": ("btlang.cli.cmd_runs", "query a run store: list, show, best, export, group"),
+    "report": ("btlang.cli.cmd_report",
+               "one self-contained HTML page about a run (settings, fitness, segments, champion, "
+               "explanation)"),
     "metrics": ("btlang.cli.cmd_metrics", "behaviour metrics of trajectory logs or a run's segments"),
     "som": ("btlang.cli.cmd_som", "cluster real-swarm segments on their metrics with a self-organising map"),
     "perturb": ("btlang.cli.cmd_perturb", "fitness against starting distance from the frisbee (Figure 4a)"),

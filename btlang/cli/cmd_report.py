@@ -1,0 +1,62 @@
+"""``btc report RUN [-o report.html] [--no-sim]``: one self-contained HTML page about a run.
+
+The page (``btlang.analysis.report``): settings, EA fitness per island, the real-swarm segments
+(Table 2) and their metrics, the champion's fresh fitness, the champion as evolved and reduced,
+its explanation, trails, and the studies found in ``RUN/analysis/``. Every asset is inline, so it
+opens offline in any browser. The run is only read; the page is written atomically.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+from btlang.cli.outputs import guard_output, write_text_atomic
+from btlang.errors import BtlangError
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("run", metavar="RUN", help="a run directory (holding run.sqlite)")
+    parser.add_argument("-o", "--output", metavar="HTML", default="report.html",
+                        help="page to write (default report.html)")
+    parser.add_argument("--no-sim", action="store_true",
+                        help="skip the one simulation of the champion (its trails); the run's last "
+                             "segment log is still drawn")
+
+
+def run_directory(run: str) -> Path:
+    """The run directory RUN names (a directory holding run.sqlite, or that file itself)."""
+    from btlang.analysis.segments import is_run
+
+    p = Path(run)
+    if not p.exists():
+        raise BtlangError(f"{run}: no such file or directory")
+    if not is_run(p):
+        raise BtlangError(f"{run}: not a run directory (no run.sqlite in it)")
+    return p.parent if p.is_file() else p
+
+
+def check_writable(output: str) -> None:
+    """A one-line error, before any work, when ``output`` cannot be written."""
+    out = Path(output)
+    folder = out.parent if str(out.parent) else Path(".")
+    if out.is_dir():
+        raise BtlangError(f"{output}: cannot write: it is a folder")
+    if not folder.is_dir():
+        raise BtlangError(f"{output}: cannot write: no folder {folder}")
+    if not os.access(folder, os.W_OK | os.X_OK) or (out.exists() and not os.access(out, os.W_OK)):
+        raise BtlangError(f"{output}: cannot write: permission denied")
+
+
+def run(args: argparse.Namespace) -> int:
+    from btlang.analysis.report import build_report
+    from btlang.evolution.store import DB_NAME
+
+    directory = run_directory(args.run)
+    guard_output(args.output, [args.run, str(directory / DB_NAME)])
+    check_writable(args.output)
+    page = build_report(directory, simulate=not args.no_sim)
+    write_text_atomic(args.output, page)
+    print(f"wrote {args.output}")
+    return 0
