@@ -23,8 +23,13 @@ def parse_sizes(text: str) -> list[int]:
     sizes: set[int] = set()
     for part in text.split(","):
         lo, sep, hi = part.strip().partition("-")
-        a = int(lo)
-        b = int(hi) if sep else a
+        try:
+            a = int(lo)
+            b = int(hi) if sep else a
+        except ValueError:
+            raise ValueError(f"{part.strip()!r} is not a size or a range such as 1-16") from None
+        if not (1 <= a <= MAX_ROBOTS and 1 <= b <= MAX_ROBOTS):
+            raise ValueError(f"sizes must lie in 1..{MAX_ROBOTS}")
         if a > b:
             raise ValueError(f"{part.strip()!r} runs backwards")
         sizes.update(range(a, b + 1))

@@ -6,12 +6,15 @@ files (docs/analysis.md)."""
 from __future__ import annotations
 
 import argparse
+import os
 from collections.abc import Callable, Sequence
 from typing import Any
 
 from btlang.analysis.figures import figure_format
+from btlang.analysis.progress import stoppable
 from btlang.analysis.tables import Row, format_table, write_csv, write_json
 from btlang.cli.outputs import guard_output
+from btlang.errors import UsageError
 
 
 def add_output_arguments(parser: argparse.ArgumentParser, figure: str | None) -> None:
@@ -29,9 +32,14 @@ def check_outputs(args: argparse.Namespace, inputs: Sequence[str | None]) -> Non
     output = None if getattr(args, "no_figure", True) else getattr(args, "output", None)
     if output is not None:
         figure_format(output)
-    for path in (output, args.json, args.csv):
-        if path is not None:
-            guard_output(path, inputs)
+    paths = [p for p in (output, args.json, args.csv) if p is not None]
+    if len({os.path.abspath(p) for p in paths}) < len(paths):
+        raise UsageError(f"the outputs must name different files, got {' and '.join(paths)}")
+    for path in paths:
+        guard_output(path, inputs)
+        folder = os.path.dirname(os.path.abspath(path))
+        if not os.path.isdir(folder):
+            raise UsageError(f"{path}: its folder {folder} does not exist")
 
 
 def write_outputs(args: argparse.Namespace, rows: Sequence[Row], columns: Sequence[str],
@@ -42,12 +50,13 @@ def write_outputs(args: argparse.Namespace, rows: Sequence[Row], columns: Sequen
     if title:
         print(title)
     print(format_table(rows, columns, digits))
-    if args.json:
-        write_json(args.json, rows, columns, **extra)
-        print(f"wrote {args.json}")
-    if args.csv:
-        write_csv(args.csv, rows, columns)
-        print(f"wrote {args.csv}")
-    if draw is not None and not getattr(args, "no_figure", True):
-        draw(args.output)
-        print(f"wrote {args.output}")
+    with stoppable():  # SIGTERM while writing stops as Ctrl-C does (each file is whole or absent)
+        if draw is not None and not getattr(args, "no_figure", True):
+            draw(args.output)  # first: drawing is what most often fails
+            print(f"wrote {args.output}")
+        if args.json:
+            write_json(args.json, rows, columns, **extra)
+            print(f"wrote {args.json}")
+        if args.csv:
+            write_csv(args.csv, rows, columns)
+            print(f"wrote {args.csv}")

@@ -20,6 +20,17 @@ def positive_int(text: str) -> int:
     return v
 
 
+def seed(text: str) -> int:
+    """A random seed: a whole number in 0..2**32-1 (argparse type)."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if not 0 <= v < 2**32:
+        raise argparse.ArgumentTypeError(f"a seed must be in 0..{2**32 - 1}, got {v}")
+    return v
+
+
 def positive_float(text: str) -> float:
     try:
         v = float(text)

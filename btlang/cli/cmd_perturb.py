@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from btlang.cli.analysis_options import add_output_arguments, check_outputs, write_outputs
-from btlang.cli.arguments import duration
+from btlang.cli.arguments import duration, seed
 from btlang.errors import UsageError
 from btlang.parser import parse_file
 
@@ -27,7 +27,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--bins", type=int, default=10, help="distance bins (default 10)")
     parser.add_argument("--sigma", type=float, nargs=3, default=(0.2, 0.2, 1.5), metavar=("X", "Y", "THETA"),
                         help="spread of the starting poses: m, m, rad (default 0.2 0.2 1.5)")
-    parser.add_argument("--seed", type=int, default=0, help="random seed of starts and noise (default 0)")
+    parser.add_argument("--seed", type=seed, default=0, help="random seed of starts and noise (default 0)")
     parser.add_argument("--profile", choices=sorted(PROFILES), default="fast", help="physics profile")
     parser.add_argument("--model", metavar="FILE", help=f"a JSON model file overriding {MODEL_WHAT}")
     add_output_arguments(parser, figure="perturb.png")

@@ -12,8 +12,9 @@ import argparse
 import os
 from pathlib import Path
 
+from btlang.analysis.progress import stoppable
 from btlang.cli.outputs import guard_output, write_text_atomic
-from btlang.errors import BtlangError
+from btlang.errors import BtlangError, UsageError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -55,8 +56,14 @@ def run(args: argparse.Namespace) -> int:
 
     directory = run_directory(args.run)
     guard_output(args.output, [args.run, str(directory / DB_NAME)])
+    target = Path(os.path.abspath(args.output)).parent
+    for inside in (directory / "analysis", directory / "logs"):  # what the report reads: never written
+        if target == Path(os.path.abspath(inside)):
+            raise UsageError(f"{args.output}: is in the run's {inside.name}/ folder, which the report "
+                             "reads; refusing to write there")
     check_writable(args.output)
     page = build_report(directory, simulate=not args.no_sim)
-    write_text_atomic(args.output, page)
+    with stoppable():
+        write_text_atomic(args.output, page)
     print(f"wrote {args.output}")
     return 0

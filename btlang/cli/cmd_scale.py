@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 
 from btlang.cli.analysis_options import add_output_arguments, check_outputs, write_outputs
-from btlang.cli.arguments import duration
+from btlang.cli.arguments import duration, seed
 from btlang.errors import UsageError
 from btlang.parser import parse_file
 
@@ -22,7 +22,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="swarm sizes: a range and/or list, e.g. 1-16 or 1,2,4,8 (default 1-16)")
     parser.add_argument("--runs", type=int, default=1000, help="simulations per size (default 1000)")
     parser.add_argument("--seconds", type=duration, default=60.0, help="simulated time per run (default 60)")
-    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0; scenarios 0..runs-1)")
+    parser.add_argument("--seed", type=seed, default=0, help="random seed (default 0; scenarios 0..runs-1)")
     parser.add_argument("--profile", choices=sorted(PROFILES), default="fast", help="physics profile")
     parser.add_argument("--model", metavar="FILE", help=f"a JSON model file overriding {MODEL_WHAT}")
     add_output_arguments(parser, figure="scale.png")

@@ -12,9 +12,10 @@ from btlang.analysis.metrics import METRICS, UNITS
 from btlang.analysis.segments import SegmentRecord
 from btlang.analysis.tables import Row, format_table
 from btlang.cli.analysis_options import add_output_arguments, check_outputs, write_outputs
-from btlang.cli.arguments import positive_int
+from btlang.cli.arguments import positive_int, seed
 from btlang.errors import BtlangError, UsageError, shown
 
+MAX_CELLS = 10_000  # a bigger map than segments to put in it is a typing error, and slow
 DEFAULT_MIN_FITNESS = 0.1  # the paper: the segments with f > 0.1
 
 
@@ -27,6 +28,8 @@ def grid(text: str) -> tuple[int, int]:
         raise argparse.ArgumentTypeError(f"expected ROWSxCOLS such as 3x4, got {text!r}") from None
     if rows < 1 or cols < 1 or rows * cols < 2:
         raise argparse.ArgumentTypeError(f"a map needs at least 1 row, 1 column and 2 cells, got {text!r}")
+    if rows * cols > MAX_CELLS:
+        raise argparse.ArgumentTypeError(f"a map of at most {MAX_CELLS} cells, got {text!r}")
     return rows, cols
 
 
@@ -55,7 +58,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="initial neighbourhood radius in cells (default 1, MiniSom's)")
     parser.add_argument("--learning-rate", type=real, default=0.5, metavar="A",
                         help="initial learning rate (default 0.5, MiniSom's)")
-    parser.add_argument("--seed", type=int, default=0,
+    parser.add_argument("--seed", type=seed, default=0,
                         help="seed of the map's start and sample order (default 0)")
     add_output_arguments(parser, figure="som.png")
 

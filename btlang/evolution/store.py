@@ -591,8 +591,22 @@ class RunStore:
         return [dict(r) for r in self._rows(sql + " ORDER BY to_island, generation, rowid", params)]
 
     def segments(self) -> list[dict[str, Any]]:
-        rows = self._rows("SELECT * FROM segments ORDER BY segment")
-        return [dict(r, trees=json.loads(r["trees"])) for r in rows]
+        """Every real-swarm segment, validated: a damaged row is a StoreError naming it."""
+        out = []
+        for r in self._rows("SELECT * FROM segments ORDER BY segment"):
+            try:
+                trees = json.loads(r["trees"])
+            except (TypeError, ValueError):
+                trees = None
+            f = r["f_real"]
+            ok = (isinstance(trees, list) and all(isinstance(t, str) for t in trees)
+                  and (f is None or (type(f) in (int, float) and math.isfinite(f)))
+                  and all(type(r[k]) in (int, float) for k in ("t_start", "t_end")))
+            if not ok:
+                raise StoreError(f"{self.directory}: damaged run store: segment {r['segment']!r} is not "
+                                 "a segment (trees, f_real or times of the wrong kind)")
+            out.append(dict(r, trees=trees))
+        return out
 
     def first_id_of_tree(self, tree: str) -> int | None:
         """The smallest id of an individual with this evolved tree text (the paper names a
