@@ -33,6 +33,7 @@ from btlang import __version__
 from btlang.analysis.figures import COLOURS, DPI, new_figure
 from btlang.analysis.metrics import METRICS, UNITS, Geometry
 from btlang.analysis.segments import SegmentRecord, log_metrics
+from btlang.ast import iter_with_paths
 from btlang.errors import BtlangError
 from btlang.evolution.config import EAConfig
 from btlang.evolution.store import LOGS_DIR, RunStore
@@ -378,14 +379,7 @@ def outline_html(tree: Node, law: Law | None = None) -> str:
     acting: dict[int, list[tuple[str, str]]] = {}
     for b in law.behaviours if law is not None else ():
         acting.setdefault(b.acting, []).append((b.name, b.label))
-    rows: list[tuple[int, Node]] = []
-
-    def walk(n: Node, level: int) -> None:
-        rows.append((level, n))
-        for c in n.children:
-            walk(c, level + 1)
-
-    walk(tree, 0)
+    rows = [(len(path), n) for path, n in iter_with_paths(tree)]
     digits = len(str(len(rows)))
     lines = []
     for i, (level, n) in enumerate(rows):

@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from btlang.ast import Node, flatten
+from btlang.ast import Node, flatten, iter_with_paths
 from btlang.nodes import ACTION, COMPOSITE, CONSTANT, DECORATOR, QUERY
 from btlang.parser import format_number, parse_file
 
@@ -39,14 +39,7 @@ def label(node: Node) -> str:
 
 
 def outline_lines(tree: Node) -> list[str]:
-    rows: list[tuple[int, Node]] = []
-
-    def walk(n: Node, level: int) -> None:
-        rows.append((level, n))
-        for c in n.children:
-            walk(c, level + 1)
-
-    walk(tree, 0)
+    rows = [(len(path), n) for path, n in iter_with_paths(tree)]
     digits = len(str(len(rows)))
     return [f"{i + 1:>{digits}}  {INDENT * level}{label(n)}" for i, (level, n) in enumerate(rows)]
 
