@@ -15,7 +15,7 @@ import sys
 
 from btlang.ast import Node, flatten, iter_with_paths
 from btlang.nodes import ACTION, COMPOSITE, CONSTANT, DECORATOR, QUERY
-from btlang.parser import format_number, parse_file
+from btlang.parser import node_label, parse_file
 
 INDENT = "  "
 # Graphviz node attributes per node group
@@ -28,27 +28,17 @@ DOT_STYLE = {
 }
 
 
-def label(node: Node) -> str:
-    """The node's operator with its parameters and key: ``movcv vgoal 1 39``."""
-    parts = [node.op]
-    for a in node.params:
-        parts.append(a if isinstance(a, str) else format_number(a))
-    if node.key is not None:
-        parts.append(f":key {node.key}")
-    return " ".join(parts)
-
-
 def outline_lines(tree: Node) -> list[str]:
     rows = [(len(path), n) for path, n in iter_with_paths(tree)]
     digits = len(str(len(rows)))
-    return [f"{i + 1:>{digits}}  {INDENT * level}{label(n)}" for i, (level, n) in enumerate(rows)]
+    return [f"{i + 1:>{digits}}  {INDENT * level}{node_label(n)}" for i, (level, n) in enumerate(rows)]
 
 
 def dot_lines(tree: Node, name: str = "tree") -> list[str]:
     flat = flatten(tree)
     out = [f'digraph "{name}" {{', '  node [fontname="Helvetica"];', "  edge [arrowhead=none];"]
     for f in flat:
-        text = label(f.node).replace("\\", "\\\\").replace('"', '\\"')
+        text = node_label(f.node).replace("\\", "\\\\").replace('"', '\\"')
         out.append(f'  n{f.index} [label="{text}", {DOT_STYLE[f.node.kind.group]}];')
     for f in flat:
         out.extend(f"  n{f.index} -> n{c};" for c in f.children)

@@ -31,6 +31,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "compile": ("btlang.cli.cmd_compile", "emit the specialised Taichi code for a tree"),
     "sim": ("btlang.cli.cmd_sim", "simulate a swarm running a tree and report fitness"),
     "render": ("btlang.cli.cmd_render", "draw robot and frisbee trails from a trajectory log"),
+    "view": ("btlang.cli.cmd_view", "an interactive replay of a log or a run in the browser (one HTML file)"),
     "evolve": ("btlang.cli.cmd_evolve", "evolve frisbee-pushing controllers (island-model GP)"),
     "island": ("btlang.cli.cmd_island", "run one island that migrates over ZeroMQ"),
     "keys": ("btlang.cli.cmd_keys", "make the swarm's CURVE keys for authenticated migration"),

@@ -32,6 +32,17 @@ def format_number(x: float | int) -> str:
     return repr(float(x))
 
 
+def node_label(node: Node) -> str:
+    """One node on its own, without its children: its operator, parameters and key
+    (``movcv vgoal 1 39``), as ``btc show``'s outline and the replay's tree list it."""
+    parts = [node.op]
+    for a in node.params:
+        parts.append(a if isinstance(a, str) else format_number(a))
+    if node.key is not None:
+        parts.append(f":key {node.key}")
+    return " ".join(parts)
+
+
 def _flat(node: Node, names: dict[Node, str]) -> str:
     if not names:
         return _flat_plain(node)
