@@ -151,6 +151,15 @@ def test_the_champion_outline_and_its_explanation(report, real_swarm_run):
     assert 'class="beh avoid">B0</span>' in text  # the fixed prefix's avoiding acts through B0
     assert 'class="beh">B1</span>' in text
     assert 'class="law"' in text and "behaviour" in text
+    # the reduced champion as a diagram: one box per node of best.reduced.bt, behaviours marked
+    from btlang.ast import node_count
+    from btlang.parser import parse_file
+
+    reduced = node_count(parse_file(str(real_swarm_run / "best.reduced.bt")).root)
+    svg = text[text.index('<svg xmlns="http://www.w3.org/2000/svg" class="tree-diagram"'):]
+    svg = svg[:svg.index("</svg>")]
+    assert svg.count('<g class="node" data-index=') == reduced
+    assert '<text class="dbeh"' in svg and ">B1</text>" in svg
 
 
 def test_a_report_leaves_the_run_as_it_was(report, real_swarm_run):

@@ -74,6 +74,7 @@ th, td { border: 1px solid #ddd; padding: 0.15em 0.5em; text-align: right; verti
 th { background: #f3f3f3; } td.text, th.text { text-align: left; }
 pre { background: #f7f7f7; padding: 0.6em; overflow-x: auto; font-size: 0.85em; }
 pre.outline { line-height: 1.5; }
+div.diagram { overflow-x: auto; border: 1px solid #ddd; border-radius: 4px; margin: 6px 0; }
 .param { background: #fbe7a1; border-radius: 3px; padding: 0 2px; }
 .param sub { color: #8a5a00; font-weight: bold; }
 .beh { background: #2a6fb0; color: white; border-radius: 3px; padding: 0 4px; font-size: 0.85em;
@@ -396,6 +397,20 @@ def outline_html(tree: Node, law: Law | None = None) -> str:
     return '<pre class="outline">' + "\n".join(lines) + "</pre>"
 
 
+def diagram_html(tree: Node, law: Law | None = None) -> str:
+    """The tree as an SVG diagram, with the law's behaviours and named parameters marked."""
+    from btlang.analysis.diagram import tree_svg
+
+    if law is None:
+        return '<div class="diagram">' + tree_svg(tree) + "</div>"
+    names: dict[int, list[str]] = {}
+    for b in law.behaviours:
+        if b.acting >= 0:
+            names.setdefault(b.acting, []).append(b.name)
+    marks = {k: "/".join(v) for k, v in names.items()}
+    return '<div class="diagram">' + tree_svg(tree, marks, _param_names(law)) + "</div>"
+
+
 def explain(champion: Champion) -> tuple[Law | None, str | None]:
     """The law of the reduced champion, or why there is none."""
     from btlang.explain.law import comment_names, explain_tree
@@ -432,6 +447,7 @@ def reduced_section(champion: Champion, law: Law | None) -> str:
                  + ("; <span class=\"beh\">B1</span>, … mark the node each behaviour of the law "
                     "acts through (the last to write vgoal), <span class=\"param\">1.5<sub>A</sub>"
                     "</span> the parameters by name" if law is not None else ""))]
+    out.append(diagram_html(tree, law))
     out.append(outline_html(tree, law))
     out.append("<pre>" + esc(to_text(tree)) + "</pre>")
     return "\n".join(out)
