@@ -211,14 +211,14 @@ def open_page(browser):
     the page made beyond its own file."""
     pages = []
 
-    def opener(path: Path):
+    def opener(path: Path, ready: str = "body[data-ready='1']"):
         page = browser.new_page(viewport={"width": 1400, "height": 900})
         problems: list[str] = []
         page.on("pageerror", lambda e: problems.append(f"page error: {e}"))
         page.on("console", lambda m: problems.append(f"console: {m.text}") if m.type == "error" else None)
         page.on("request", lambda r: problems.append(f"request: {r.url}") if r.url != path.as_uri() else None)
         page.goto(path.as_uri())
-        page.wait_for_selector("body[data-ready='1']")
+        page.wait_for_selector(ready)
         pages.append(page)
         return page, problems
 
@@ -341,4 +341,18 @@ def test_clicking_a_robot_selects_it_and_shows_its_own_tree(real_swarm_run, tmp_
         tree = with_prefix(parse(str(row["trees"][r])))
         assert page.inner_text("#tree-title").startswith(f"tree of robot {r} ({node_count(tree)} nodes;")
         _expect(page, log, 0, r)
+    assert problems == []
+
+
+def test_the_run_report_opens_in_the_browser_with_its_figures_and_no_request(real_swarm_run, tmp_path,
+                                                                             open_page):
+    out = tmp_path / "report.html"
+    assert main(["report", str(real_swarm_run), "--no-sim", "-o", str(out)]) == 0
+    page, problems = open_page(out, ready="section#reduced svg.tree-diagram")
+    # every figure decoded and drawn (an <img> that failed to load has no natural size)
+    sizes = page.eval_on_selector_all("img", "es => es.map(e => [e.complete, e.naturalWidth])")
+    assert sizes and all(done and width > 0 for done, width in sizes)
+    shown = page.eval_on_selector("svg.tree-diagram", "e => e.getBoundingClientRect().width")
+    assert shown > 100
+    page.screenshot(path=str(tmp_path / "report.png"), full_page=True)
     assert problems == []
