@@ -2,6 +2,80 @@
 
 Pipeline: text --parser--> ``ast.Node`` --reducer--> smaller tree
 --codegen--> Taichi kernels (``runtime`` simulates the swarm) <--evolution-- GP.
+
+The public Python API is the names in ``__all__`` (docs/api.md), for example::
+
+    import btlang
+    tree = btlang.load("examples/806768.bt")
+    print(btlang.simulate(tree, btlang.SimConfig(seconds=20), sims=8).mean)
+
+They load lazily (PEP 562) from ``btlang.api``, so ``import btlang`` loads neither numpy nor
+Taichi; every other module is internal and may change.
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
 __version__ = "0.1.0"
+
+# Each public name and the module of btlang.api that provides it; docs/api.md documents each
+# (tests/test_api.py holds the two together).
+_PROVIDERS = {
+    "parse": "trees", "load": "trees", "to_text": "trees", "reduce": "trees", "equivalent": "trees",
+    "explain": "trees",
+    "simulate": "simulation", "metrics": "simulation", "draw_trails": "simulation",
+    "evolve": "runs", "open_run": "runs",
+    "tune": "tuning",
+    "SimConfig": "simulation", "EAConfig": "runs",
+    "Node": "trees", "Reduced": "trees", "Equivalence": "trees", "Explanation": "trees",
+    "Simulation": "simulation", "TrajectoryLog": "simulation", "Generation": "runs", "Run": "runs",
+    "Tuned": "tuning",
+    "BtlangError": "trees", "ParseError": "trees", "UsageError": "trees",
+}
+
+__all__ = [
+    "parse", "load", "to_text", "reduce", "equivalent", "explain",
+    "simulate", "metrics", "draw_trails",
+    "evolve", "open_run", "tune",
+    "SimConfig", "EAConfig",
+    "Node", "Reduced", "Equivalence", "Explanation", "Simulation", "TrajectoryLog", "Generation", "Run",
+    "Tuned",
+    "BtlangError", "ParseError", "UsageError",
+]
+
+if TYPE_CHECKING:
+    from btlang.api.runs import EAConfig, Generation, Run, evolve, open_run
+    from btlang.api.simulation import SimConfig, Simulation, TrajectoryLog, draw_trails, metrics, simulate
+    from btlang.api.trees import (
+        BtlangError,
+        Equivalence,
+        Explanation,
+        Node,
+        ParseError,
+        Reduced,
+        UsageError,
+        equivalent,
+        explain,
+        load,
+        parse,
+        reduce,
+        to_text,
+    )
+    from btlang.api.tuning import Tuned, tune
+
+
+def __getattr__(name: str) -> Any:
+    """A public name, imported on first use (PEP 562)."""
+    provider = _PROVIDERS.get(name)
+    if provider is None:
+        raise AttributeError(f"module 'btlang' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(f"btlang.api.{provider}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

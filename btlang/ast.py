@@ -21,6 +21,9 @@ Arg = "Node | str | float | int"
 
 @dataclass(frozen=True, slots=True)
 class Node:
+    """A behaviour tree (or subtree): node kind ``op``, its arguments (child trees, register
+    names, numbers) and, for a probabilistic node, its randomness ``key``. Immutable and hashable."""
+
     op: str
     args: tuple = ()
     key: int | None = None

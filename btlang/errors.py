@@ -25,6 +25,8 @@ class BtlangError(Exception):
 
 
 class ParseError(BtlangError):
+    """Bad btlang text: ``str()`` is ``FILE:LINE:COL: error: MESSAGE`` (``line``, ``column``)."""
+
     def __init__(self, message: str, source: str, pos: int, filename: str = "<input>"):
         self.message = message
         self.source = source
@@ -45,4 +47,5 @@ class ParseError(BtlangError):
 
 
 class UsageError(BtlangError):
-    """Bad command-line usage (exit code 2)."""
+    """Bad usage: a command-line flag, or an argument of the Python API, of the wrong kind or out of
+    range (exit code 2 in the CLI)."""

@@ -157,6 +157,10 @@ STARTS = ("random", "left", "mixed")  # runtime.scenario.initial_poses
 
 @dataclass(frozen=True)
 class SimConfig:
+    """One simulated world: swarm size, seconds per run, control step, physics profile (``fast``
+    or ``reality``), start poses (``random``, ``left`` or ``mixed``) and the robot, arena,
+    controller and physics numbers (docs/runtime.md). Frozen; ``with_model`` applies a model file."""
+
     robots: int = 9
     seconds: float = 60.0
     dt: float = 0.1  # control step (s)

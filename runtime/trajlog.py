@@ -63,6 +63,9 @@ def _shape_problem(arrays: dict[str, np.ndarray]) -> str | None:
 
 @dataclass
 class TrajectoryLog:
+    """Everything one simulation did, tick by tick, as numpy arrays (docs/trajectory-log.md);
+    ``save(path)`` writes it as ``.npz``, ``TrajectoryLog.load(path)`` reads one back."""
+
     poses: np.ndarray  # float32 [T+1, R, 3]: x, y, theta (world frame, m and rad); row 0 = start
     frisbee: np.ndarray  # float32 [T+1, 2]
     vblue: np.ndarray  # float32 [T, R, 2]: sensor registers as the tree saw them at tick t

@@ -58,7 +58,7 @@ def test_every_node_has_a_box_every_edge_joins_parent_to_child_and_leaves_do_not
 
 
 def test_the_paper_tree_carries_its_behaviours_and_parameter_letters():
-    from btlang.explain.law import comment_names, explain_tree
+    from btlang.explainer.law import comment_names, explain_tree
 
     path = EXAMPLES / "806768.bt"
     law = explain_tree(parse_file(str(path)).root, comment_names(path.read_text()))

@@ -11,8 +11,8 @@ import pytest
 from btlang.ast import with_prefix
 from btlang.cli.cmd_explain import sensor_model
 from btlang.cli.main import main
-from btlang.explain import NotExact, comment_names, explain_tree, law_lines, mutated
-from btlang.explain.check import check_law
+from btlang.explainer import NotExact, comment_names, explain_tree, law_lines, mutated
+from btlang.explainer.check import check_law
 from btlang.gp.config import GPConfig
 from btlang.gp.generate import random_tree
 from btlang.parser import parse, parse_file
@@ -212,7 +212,7 @@ def test_bad_input(capsys, tmp_path):
 
 
 def test_every_node_kind_in_the_table_has_a_symbolic_meaning():
-    """A kind added to the node table without its case in btlang/explain/law.py would make
+    """A kind added to the node table without its case in btlang/explainer/law.py would make
     btc explain refuse every tree using it: explain and check one node of each kind."""
     from btlang.ast import Node, assign_keys
     from btlang.nodes import NODES

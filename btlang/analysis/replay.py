@@ -103,7 +103,7 @@ def behaviour_names(tree: Node) -> dict[int, str]:
     """The behaviours of ``tree``'s control law (``btc explain``, on the tree as run, unreduced,
     so the indices are the log's) acting through each node: {preorder index: "B1/B3"}; {} when
     the tree is larger than ``EXPLAIN_MAX_NODES`` or its law cannot be stated exactly."""
-    from btlang.explain.law import explain_tree
+    from btlang.explainer.law import explain_tree
 
     if node_count(tree) > EXPLAIN_MAX_NODES:
         return {}

@@ -42,7 +42,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
     from btlang.ast import Node
-    from btlang.explain.law import Law
+    from btlang.explainer.law import Law
     from runtime.trajlog import TrajectoryLog
 
 # (anchor, heading) of every section, in page order
@@ -413,7 +413,7 @@ def diagram_html(tree: Node, law: Law | None = None) -> str:
 
 def explain(champion: Champion) -> tuple[Law | None, str | None]:
     """The law of the reduced champion, or why there is none."""
-    from btlang.explain.law import comment_names, explain_tree
+    from btlang.explainer.law import comment_names, explain_tree
 
     if champion.reduced is None:
         return None, "no champion tree"
@@ -454,7 +454,7 @@ def reduced_section(champion: Champion, law: Law | None) -> str:
 
 
 def explanation_section(champion: Champion, law: Law | None, problem: str | None) -> str:
-    from btlang.explain.report import law_lines
+    from btlang.explainer.report import law_lines
 
     if law is None:
         return _note(f"no explanation: {esc(problem)}")

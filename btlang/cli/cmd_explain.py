@@ -1,6 +1,6 @@
 """``btc explain FILE [--json] [--check N [--ticks T] [--seed S]]``: a tree as a control law.
 
-Reduces the tree, then prints it as a piecewise control law (``btlang.explain``): each
+Reduces the tree, then prints it as a piecewise control law (``btlang.explainer``): each
 behaviour with its conditions, in words and as formulas, and the ``vgoal`` and ``vscr`` it
 leaves. ``--json`` prints the same law as one JSON object. ``--check N`` draws N random sensor
 histories of T ticks and confirms that the law gives the interpreter's registers, wheel speeds,
@@ -15,9 +15,9 @@ import json
 import sys
 
 from btlang.errors import UsageError
-from btlang.explain.check import SensorModel, check_law, sensors_json
-from btlang.explain.law import comment_names, explain_tree
-from btlang.explain.report import law_json, law_lines
+from btlang.explainer.check import SensorModel, check_law, sensors_json
+from btlang.explainer.law import comment_names, explain_tree
+from btlang.explainer.report import law_json, law_lines
 from btlang.parser.parser import decode, display_name, parse_program, read_source
 from runtime.config import RobotModel
 from runtime.world import blue_table

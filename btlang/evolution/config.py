@@ -53,6 +53,9 @@ EA_PRESETS: dict[str, dict] = {
 
 @dataclass(frozen=True)
 class EAConfig:
+    """Every setting of an evolution run (docs/evolution.md), frozen. Start from a preset:
+    ``EAConfig.preset("default", pop=..., ...)`` (btlang's EA) or ``"paper"`` (the paper's)."""
+
     # --- the islands -----------------------------------------------------------------
     islands: int = 9
     # This process's islands are island_offset .. island_offset + islands - 1: give each

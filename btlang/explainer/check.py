@@ -20,8 +20,8 @@ import numpy as np
 
 from btlang import f32math as fm
 from btlang.config import DEFAULT_CONTROLLER, ControllerConfig
-from btlang.explain import expr as ex
-from btlang.explain.law import WRITABLE_COMPONENTS, Behaviour, Inputs, Law, holds
+from btlang.explainer import expr as ex
+from btlang.explainer.law import WRITABLE_COMPONENTS, Behaviour, Inputs, Law, holds
 from btlang.interpreter import Interpreter, Sensors, motor_law
 from btlang.nodes import SENSOR_REGISTERS, components_of
 from btlang.rng import NODE_CHANNEL_BASE, rand01

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 from btlang.ast import Node, flatten
-from btlang.explain import expr as ex
-from btlang.explain.expr import Expr
-from btlang.explain.law import Behaviour, Condition, Law, Pred
+from btlang.explainer import expr as ex
+from btlang.explainer.expr import Expr
+from btlang.explainer.law import Behaviour, Condition, Law, Pred
 from btlang.nodes import STATUS_NAMES, WRITABLE, components_of
 from btlang.parser import format_number, to_text
 

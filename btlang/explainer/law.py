@@ -3,7 +3,7 @@
 ``explain_tree`` reduces the tree (``btlang.reducer``), then evaluates it symbolically: it walks
 every path a tick can take from the root, forking at each query (and at ``avoiding``) on whether
 it succeeds, and collects along the path the conditions (``Condition``: a predicate over the
-tick's inputs that held or failed) and the register writes (``btlang.explain.expr`` expressions
+tick's inputs that held or failed) and the register writes (``btlang.explainer.expr`` expressions
 over the sensor components, the registers at the start of the tick and the constants). A
 *behaviour* is one path: the conditions under which it is taken, what it leaves in ``vgoal`` and
 ``vscr``, the root status and the acting node (the last node writing ``vgoal``).
@@ -34,8 +34,8 @@ from btlang import f32math as fm
 from btlang.ast import Node, flatten
 from btlang.config import DEFAULT_CONTROLLER, ControllerConfig
 from btlang.errors import BtlangError
-from btlang.explain import expr as ex
-from btlang.explain.expr import Expr
+from btlang.explainer import expr as ex
+from btlang.explainer.expr import Expr
 from btlang.nodes import COMPONENTS, FAILURE, REGISTERS, RUNNING, SUCCESS, WRITABLE, components_of
 from btlang.reducer.driver import reduce_tree
 

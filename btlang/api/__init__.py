@@ -1,0 +1,8 @@
+"""The public Python API, re-exported by ``btlang`` itself (``btlang.__all__``; docs/api.md).
+
+Import it from there (``import btlang``; ``btlang.simulate(...)``): the names load lazily, each
+with its module below, so ``import btlang`` stays as light as the front end. Modules:
+``trees`` (parse, load, to_text, reduce, equivalent, explain), ``simulation`` (simulate,
+metrics, draw_trails), ``runs`` (evolve, open_run), ``tuning`` (tune) and ``arguments`` (the
+checks of what a caller passes). Stage: above analysis, below the CLI (docs/architecture.md).
+"""

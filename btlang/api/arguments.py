@@ -1,0 +1,50 @@
+"""Checks of what a caller hands the public API (``btlang.api``): a value of the wrong kind or out
+of range is a ``UsageError`` naming the argument, raised before any work is done, so that a script
+never sees an ``AttributeError`` or ``KeyError`` from deep inside a stage."""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+from btlang.ast import Node
+from btlang.errors import UsageError
+
+
+def tree(name: str, value: Any) -> Node:
+    """``value`` if it is a tree (``btlang.parse``/``btlang.load`` make them)."""
+    if not isinstance(value, Node):
+        raise UsageError(f"{name} must be a tree (from btlang.parse or btlang.load), "
+                         f"got {type(value).__name__}")
+    return value
+
+
+def whole(name: str, value: Any, low: int = 1, high: int | None = None) -> int:
+    """``value`` if it is an int (not a bool) in ``low..high``."""
+    if type(value) is not int:
+        raise UsageError(f"{name} must be a whole number, got {value!r:.40}")
+    if value < low or (high is not None and value > high):
+        span = f"{low}..{high}" if high is not None else f"{low} or more"
+        raise UsageError(f"{name} must be {span}, got {value}")
+    return value
+
+
+def number(name: str, value: Any, low: float, high: float) -> float:
+    """``value`` as a float if it is a real number in ``[low, high]``."""
+    if type(value) not in (int, float) or not low <= value <= high:
+        raise UsageError(f"{name} must be a number in [{low:g}, {high:g}], got {value!r:.40}")
+    return float(value)
+
+
+def path(name: str, value: Any) -> str:
+    """``value`` as a path string (a ``str`` or ``os.PathLike``)."""
+    if not isinstance(value, (str, os.PathLike)):
+        raise UsageError(f"{name} must be a path (str or pathlib.Path), got {type(value).__name__}")
+    return os.fspath(value)
+
+
+def instance(name: str, value: Any, kind: type, how: str) -> Any:
+    """``value`` if it is a ``kind`` (``how``: what to build one with)."""
+    if not isinstance(value, kind):
+        raise UsageError(f"{name} must be a {kind.__name__} ({how}), got {type(value).__name__}")
+    return value

@@ -1,0 +1,247 @@
+"""Evolution runs as Python objects (``btlang.evolve``, ``open_run``; docs/api.md).
+
+``evolve`` is ``btc evolve`` without the terminal: the same engine (``btlang.evolution``:
+islands, run store, checkpoints, the fresh evaluation of the candidates, ``best.bt`` and
+``best.reduced.bt``) writing a run directory that every ``btc runs``/``report``/``metrics``
+command reads, and ``btc evolve --resume DIR`` continues. ``open_run`` reads such a directory
+back as a ``Run``: settings, per-generation history, champion, fresh fitness, and (with pandas)
+its tables as DataFrames.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from btlang.api import arguments as check
+from btlang.ast import Node
+from btlang.errors import BtlangError, UsageError
+from btlang.evolution.config import EAConfig
+
+if TYPE_CHECKING:
+    import pandas
+
+    from btlang.analysis.segments import SegmentRecord
+    from btlang.evolution.fresh import FreshResult
+    from btlang.evolution.run import GenerationSummary
+
+__all__ = ["EAConfig", "Generation", "Run", "evolve", "open_run"]
+
+TABLES = ("population", "generations", "individuals", "migrations", "fresh")
+
+
+@dataclass(frozen=True)
+class Generation:
+    """One generation of a run, over all its islands (island order).
+
+    ``generation`` counts from 0. ``best``: per island, the EA fitness (mean f_evo over its
+    evaluations) of the island's fittest; ``mean``: per island, the mean of the generation's
+    evaluations. ``ea_fitness`` (the paper's Table 2 figure: the mean of ``best``) and
+    ``population_mean`` (the mean of ``mean``) are the EA's own, noisy figures, not a
+    controller's fitness (measure that fresh with ``simulate``). ``experiment_time``: experiment
+    seconds at its end; ``eval_seconds``: wall seconds its evaluations took."""
+
+    generation: int
+    best: tuple[float, ...]
+    mean: tuple[float, ...]
+    experiment_time: float
+    eval_seconds: float
+    sims_per_second: float
+
+    @property
+    def ea_fitness(self) -> float:
+        return float(np.mean(self.best)) if self.best else math.nan
+
+    @property
+    def population_mean(self) -> float:
+        return float(np.mean(self.mean)) if self.mean else math.nan
+
+
+def _from_summary(s: GenerationSummary) -> Generation:
+    return Generation(s.generation, tuple(s.best), tuple(s.mean), s.experiment_time, s.eval_seconds,
+                      s.sims_per_second)
+
+
+def _nan(x: float | None) -> float:
+    return math.nan if x is None else float(x)
+
+
+@dataclass(frozen=True, eq=False)
+class Run:
+    """A run directory read back (``open_run``, ``evolve``): a snapshot taken when it was opened.
+
+    ``config``: the run's ``EAConfig``; ``status``: ``running``, ``finished``, ``interrupted`` or
+    ``failed``; ``history``: one ``Generation`` per completed generation; ``champion``: the run's
+    result as the robot runs it, prefix included (``best.bt``: the best candidate by fresh
+    fitness, or the EA's fittest when the run was not evaluated afresh; None before the first
+    generation); ``fresh``: the newest fresh evaluation of the candidates, best first
+    (``btlang.evolution.fresh.FreshResult``: id, tree, source, n, mean, std, ci95, seed, ...)."""
+
+    directory: Path
+    config: EAConfig
+    status: str
+    history: tuple[Generation, ...]
+    champion: Node | None
+    fresh: tuple[FreshResult, ...]
+
+    @property
+    def generations(self) -> int:
+        return len(self.history)
+
+    def __repr__(self) -> str:
+        return (f"Run({str(self.directory)!r}, {self.status}, {self.generations}/"
+                f"{self.config.total_generations} generations, {self.config.islands} islands x "
+                f"{self.config.pop})")
+
+    def segments(self) -> list[SegmentRecord]:
+        """The in-swarm experiment's real-swarm segments (``btc metrics RUN``): each with its
+        f_real, the tree of every robot and, where its log was kept, its behaviour metrics."""
+        from btlang.analysis.segments import run_segments
+
+        return run_segments(self.directory)
+
+    def history_frame(self) -> pandas.DataFrame:
+        """The history as a pandas DataFrame, one row per generation: ``generation``,
+        ``experiment_time``, ``ea_fitness``, ``population_mean``, ``best`` (the best island's
+        EA fitness), ``eval_seconds``, ``sims_per_second``. Needs pandas (ImportError without)."""
+        pd = _pandas("Run.history_frame")
+        return pd.DataFrame([{"generation": g.generation, "experiment_time": g.experiment_time,
+                              "ea_fitness": g.ea_fitness, "population_mean": g.population_mean,
+                              "best": max(g.best) if g.best else math.nan, "eval_seconds": g.eval_seconds,
+                              "sims_per_second": g.sims_per_second} for g in self.history],
+                            columns=["generation", "experiment_time", "ea_fitness", "population_mean", "best",
+                                     "eval_seconds", "sims_per_second"])
+
+    def to_dataframe(self, table: str = "population") -> pandas.DataFrame:
+        """One of the run store's tables as a pandas DataFrame (docs/store.md), read now:
+        ``population`` (every island's population at every generation: island, generation, slot,
+        individual_id, n_evals, mean, var, origin_island, born_generation, operator, parents,
+        tree; what ``btc runs export`` writes), ``generations``, ``individuals``, ``migrations`` or
+        ``fresh`` (the newest fresh evaluation, best first). Needs pandas (ImportError without)."""
+        from btlang.evolution.store import RunStore
+
+        if table not in TABLES:
+            raise UsageError(f"table must be one of {', '.join(TABLES)}, got {table!r:.40}")
+        pd = _pandas("Run.to_dataframe")
+        store = RunStore.open(self.directory)
+        try:
+            source: dict[str, Callable[[], Any]] = {
+                "population": store.history, "individuals": store.all_individuals,
+                "generations": store.generations, "migrations": store.migrations, "fresh": store.fresh}
+            return pd.DataFrame([dict(r) for r in source[table]()])
+        finally:
+            store.close(None)  # a reader leaves the run's status as it is
+
+
+def _pandas(what: str) -> Any:
+    try:
+        import pandas
+    except ImportError:
+        raise ImportError(f"{what} needs pandas, which is not installed: pip install pandas "
+                          "(btlang's 'notebook' extra pins it: pip install -e '.[notebook]')") from None
+    return pandas
+
+
+def open_run(directory: str | os.PathLike[str]) -> Run:
+    """The run in ``directory`` (written by ``evolve`` or ``btc evolve``; its ``run.sqlite`` may
+    be given instead), read as Python objects. Raises ``BtlangError`` for a directory that holds
+    no run store or a damaged one. A run still going on may be read: it is a snapshot."""
+    from btlang.ast import with_prefix
+    from btlang.evolution.fresh import stored
+    from btlang.evolution.store import RunStore
+    from btlang.parser import parse, parse_file
+
+    store = RunStore.open(check.path("directory", directory))
+    try:
+        config = EAConfig.from_dict(store.config)
+        status = str(store.info()["status"])
+        by_generation: dict[int, list[dict[str, Any]]] = {}
+        for row in store.generations():
+            by_generation.setdefault(int(row["generation"]), []).append(row)
+        history = tuple(
+            Generation(g, tuple(_nan(r["best_fitness"]) for r in rows),
+                       tuple(_nan(r["mean_fitness"]) for r in rows), (g + 1) * config.seconds_per_generation,
+                       _nan(rows[0]["wall_time"]), _nan(rows[0]["sims_per_s"]))
+            for g, rows in sorted(by_generation.items()))
+        fresh = tuple(stored(store))
+        best = store.best()
+        where = store.directory
+    finally:
+        store.close(None)  # a reader leaves the run's status as it is
+    champion: Node | None = None
+    if (where / "best.bt").is_file():
+        champion = parse_file(str(where / "best.bt")).root
+    elif fresh:
+        champion = with_prefix(parse(fresh[0].tree, f"<individual {fresh[0].id}>"))
+    elif best is not None:
+        champion = with_prefix(parse(best["tree"], f"<individual {best['id']}>"))
+    return Run(where, config, status, history, champion, fresh)
+
+
+def evolve(config: EAConfig, directory: str | os.PathLike[str], *,
+           progress: Callable[[Generation], object] | None = None, fresh: int = 256) -> Run:
+    """Run the island-model EA that ``btc evolve`` runs, with ``config``'s settings, recording
+    everything in a new run directory ``directory`` (``btc runs show DIR`` reads it; an interrupted
+    run continues with ``btc evolve --resume DIR``), and return it as a ``Run``.
+
+    ``progress(generation)`` is called after every generation with its ``Generation``; returning
+    ``False`` stops the run after that generation (status ``interrupted``). At the end the
+    candidates are evaluated afresh on ``fresh`` held-out scenarios each (0: skip), and the best
+    by that fresh fitness is written as ``DIR/best.bt`` and reduced as ``DIR/best.reduced.bt``:
+    ``Run.champion``. Build ``config`` with ``EAConfig.preset("default", islands=..., pop=...,
+    elite=..., ...)`` (docs/evolution.md gives every setting). Raises ``BtlangError`` for bad
+    settings or a directory that already holds a run."""
+    from btlang.evolution.fresh import fresh_evaluate
+    from btlang.evolution.results import write_results
+    from btlang.evolution.run import CHECKPOINT, Evolution
+    from btlang.evolution.store import DB_NAME, RunStore
+
+    check.instance("config", config, EAConfig, "btlang.EAConfig.preset('default', ...)")
+    check.whole("fresh", fresh, low=0)
+    if progress is not None and not callable(progress):
+        raise UsageError(f"progress must be a function of one Generation, got {type(progress).__name__}")
+    out = Path(check.path("directory", directory))
+    config.simulation()  # a bad model or world is refused before anything is written
+    config.reality()
+    if (out / CHECKPOINT).exists() or (out / DB_NAME).exists():
+        raise BtlangError(f"{out}: already holds a run (open it with btlang.open_run, continue it with "
+                          f"btc evolve --resume {out}, or evolve into another directory)")
+    store = RunStore.create(out, config.to_dict())
+    try:
+        evo = Evolution.new(config, out_dir=out, store=store)
+    except BaseException:
+        store.close("failed")
+        raise
+    stop = False
+
+    def step(summary: GenerationSummary) -> None:
+        nonlocal stop
+        if progress is not None and progress(_from_summary(summary)) is False:
+            stop = True
+
+    status = "failed"
+    try:
+        evo.run(progress=step, should_stop=lambda: stop)
+        status = "finished" if evo.done else "interrupted"
+    except KeyboardInterrupt:
+        status = "interrupted"
+        raise
+    finally:
+        evo.close()
+        store.close(status)
+    best = None
+    if fresh:
+        reader = RunStore.open(out)
+        try:
+            results = fresh_evaluate(reader, n=fresh)
+        finally:
+            reader.close(None)
+        best = results[0] if results else None
+    write_results(evo, out, best)
+    return open_run(out)
