@@ -33,6 +33,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "render": ("btlang.cli.cmd_render", "draw robot and frisbee trails from a trajectory log"),
     "view": ("btlang.cli.cmd_view", "an interactive replay of a log or a run in the browser (one HTML file)"),
     "evolve": ("btlang.cli.cmd_evolve", "evolve frisbee-pushing controllers (island-model GP)"),
+    "experiment": ("btlang.cli.cmd_experiment",
+                   "the paper's experiment: N independent runs, then Table 2 and Figure 2 (--engine ray)"),
     "island": ("btlang.cli.cmd_island", "run one island that migrates over ZeroMQ"),
     "keys": ("btlang.cli.cmd_keys", "make the swarm's CURVE keys for authenticated migration"),
     "runs": ("btlang.cli.cmd_runs", "query a run store: list, show, best, export, group"),

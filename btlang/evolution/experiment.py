@@ -1,0 +1,168 @@
+"""The paper's experiment: N independent runs of the island-model EA (``btc experiment``;
+docs/evolution.md, "Experiments").
+
+Run k (1..N) lives in ``DIR/run-KK`` (a run directory like any ``btc evolve --out``), with the
+seed ``seed + k - 1`` and otherwise the same settings. ``DIR/experiment.json`` (the plan, written
+atomically before any run starts) holds the settings, the number of runs and the fresh-evaluation
+size. Continuing an experiment (``btc experiment --resume DIR``) keeps every finished run, resumes
+interrupted ones from their checkpoints (exactly as ``btc evolve --resume``) and starts the rest,
+so a crash or a killed worker costs at most the generation in progress. Runs go one after
+another in this process (engine ``local``) or as Ray tasks (``btlang.evolution.ray_engine``);
+each run is the same computation either way, so an experiment's results do not depend on the
+engine.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from btlang.errors import BtlangError
+from btlang.evolution.config import EAConfig
+from btlang.files import atomic_write
+
+PLAN = "experiment.json"
+PLAN_FORMAT = 1
+MAX_RUNS = 1000
+ENGINES = ("local", "ray")
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What an experiment is: ``runs`` runs of ``config`` (run k with seed ``config.seed + k - 1``),
+    each ending with a fresh evaluation of ``fresh`` held-out scenarios per candidate."""
+
+    runs: int
+    config: EAConfig
+    fresh: int = 256
+
+    def __post_init__(self) -> None:
+        if type(self.runs) is not int or not 1 <= self.runs <= MAX_RUNS:
+            raise BtlangError(f"an experiment has 1..{MAX_RUNS} runs, got {self.runs!r}")
+        if type(self.fresh) is not int or self.fresh < 0:
+            raise BtlangError(f"fresh must be 0 or a number of held-out scenarios, got {self.fresh!r}")
+        if self.config.seed + self.runs - 1 >= 2**32:
+            raise BtlangError(f"seeds {self.config.seed}..{self.config.seed + self.runs - 1} pass 2**32-1: "
+                              "choose a smaller --seed")
+
+    def run_config(self, k: int) -> EAConfig:
+        """Run k's settings (k = 1..runs)."""
+        return self.config.with_overrides(seed=self.config.seed + k - 1)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"format": PLAN_FORMAT, "runs": self.runs, "fresh": self.fresh,
+                "config": self.config.to_dict()}
+
+    @staticmethod
+    def from_json(data: object, where: str) -> Plan:
+        """The plan in ``data`` (read from ``where``), validated."""
+        if not isinstance(data, dict) or data.get("format") != PLAN_FORMAT:
+            found = data.get("format") if isinstance(data, dict) else type(data).__name__
+            raise BtlangError(f"{where}: not an experiment plan of format {PLAN_FORMAT} (found {found!r})")
+        try:
+            return Plan(data["runs"], EAConfig.from_dict(data["config"]), data["fresh"])
+        except KeyError as e:
+            raise BtlangError(f"{where}: damaged experiment plan: no {e.args[0]!r}") from None
+        except (TypeError, ValueError) as e:
+            raise BtlangError(f"{where}: damaged experiment plan: {e}") from None
+        except BtlangError as e:
+            raise BtlangError(f"{where}: damaged experiment plan: {e}") from None
+
+
+def run_directory(out: Path, k: int) -> Path:
+    return out / f"run-{k:02d}"
+
+
+def create_plan(out: Path, plan: Plan) -> None:
+    """Write ``plan`` into a new experiment folder ``out`` (a BtlangError if it holds one)."""
+    if (out / PLAN).exists():
+        raise BtlangError(f"{out}: already holds an experiment (continue it with btc experiment --resume "
+                          f"{out}, or choose another --out)")
+    if out.exists() and not out.is_dir():
+        raise BtlangError(f"{out}: is a file, not a folder")
+    if out.is_dir() and any(out.iterdir()):
+        raise BtlangError(f"{out}: is not empty; an experiment starts in a new or empty folder")
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write(out / PLAN, json.dumps(plan.to_json(), indent=1) + "\n")
+
+
+def read_plan(out: Path) -> Plan:
+    path = out / PLAN
+    if not path.is_file():
+        raise BtlangError(f"{out}: not an experiment folder (no {PLAN})")
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as e:
+        raise BtlangError(f"{path}: unreadable experiment plan: {e}") from None
+    return Plan.from_json(data, str(path))
+
+
+def run_state(directory: Path) -> str:
+    """"new" (nothing worth keeping), "begun" (a checkpoint to resume from) or "finished" (the EA
+    ran to its end and best.bt was written)."""
+    from btlang.evolution.run import CHECKPOINT
+    from btlang.evolution.store import RunStore
+
+    if not (directory / CHECKPOINT).exists():
+        return "new"
+    if (directory / "best.bt").exists():
+        store = RunStore.open(directory)
+        try:
+            if store.info()["status"] == "finished":
+                return "finished"
+        finally:
+            store.close(None)
+    return "begun"
+
+
+def run_one(config: EAConfig, directory: Path, fresh: int,
+            should_stop: Callable[[], bool] | None = None) -> str:
+    """Bring the run in ``directory`` to its end: start it (``config``), or resume it from its
+    checkpoint, or leave it when finished; then the fresh evaluation and best.bt, as ``btc
+    evolve`` ends. Returns "finished", or "interrupted" when ``should_stop()`` stopped it."""
+    from btlang.evolution.fresh import fresh_evaluate
+    from btlang.evolution.results import write_results
+    from btlang.evolution.run import Evolution
+    from btlang.evolution.store import DB_NAME, RunStore
+
+    state = run_state(directory)
+    if state == "finished":
+        return "finished"
+    if state == "new":
+        for name in (DB_NAME, DB_NAME + "-wal", DB_NAME + "-shm"):  # a start that never checkpointed
+            (directory / name).unlink(missing_ok=True)
+        store = RunStore.create(directory, config.to_dict())
+        try:
+            evo = Evolution.new(config, out_dir=directory, store=store)
+        except BaseException:
+            store.close("failed")
+            raise
+    else:
+        store = RunStore.open(directory)
+        try:
+            evo = Evolution.resume(directory, store=store)
+        except BaseException:
+            store.close(None)
+            raise
+    status = "failed"
+    try:
+        evo.run(should_stop=should_stop)
+        status = "finished" if evo.done else "interrupted"
+    finally:
+        evo.close()
+        store.close(status if status != "finished" else "running")
+    if status != "finished":
+        return status
+    best = None
+    reader = RunStore.open(directory)
+    try:
+        if fresh:
+            results = fresh_evaluate(reader, n=fresh)
+            best = results[0] if results else None
+        write_results(evo, directory, best)
+    finally:
+        reader.close("finished")
+    return "finished"

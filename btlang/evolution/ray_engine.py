@@ -1,0 +1,127 @@
+"""Runs of an experiment as Ray tasks (``btc experiment --engine ray [--address ADDR]``).
+
+With no address Ray starts locally on this machine's cores (and stops again at the end); with
+one it joins a running cluster (``ray start --head`` on one machine, ``ray start --address``
+on the others; every node needs btlang installed in the same environment and the experiment
+folder on a shared file system). Each run is one task of one CPU that calls
+``btlang.evolution.experiment.run_one`` in a worker process: the worker compiles its simulator
+once (Taichi's offline cache makes later compiles quick) and keeps it for the whole run; Taichi
+runs single-threaded there (``BTLANG_CPU_THREADS=1``), since Ray already puts one task on each
+core. A worker that dies (killed, out of memory, its node lost) makes Ray run the task again,
+up to ``RETRIES`` times: the run resumes from its last checkpoint, so what was recorded stays.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from btlang.errors import BtlangError
+from btlang.evolution.experiment import Plan, run_directory
+
+RETRIES = 5
+POLL_S = 1.0
+PROBE_S = 5.0  # how long an --address may take to answer a TCP connect
+WORKER_ENV = {"BTLANG_CPU_THREADS": "1", "RAY_DEDUP_LOGS": "0"}
+
+
+def _first_line(e: BaseException) -> str:
+    text = str(e).strip()
+    return text.splitlines()[0] if text else type(e).__name__
+
+
+def _last_line(e: BaseException) -> str:
+    text = str(e).strip()
+    return text.splitlines()[-1] if text else type(e).__name__
+
+
+def check_address(address: str, timeout_s: float = PROBE_S) -> None:
+    """A BtlangError unless something listens at ``address`` (``HOST:PORT`` or
+    ``ray://HOST:PORT``): Ray itself would wait minutes for a cluster that is not there."""
+    import socket
+
+    if address == "auto":
+        return
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise BtlangError(f"--address {address}: expected HOST:PORT (e.g. 10.0.0.1:6379) or ray://HOST:PORT")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s):
+            pass
+    except OSError as e:
+        raise BtlangError(f"cannot reach the Ray cluster at {address}: {e.strerror or _first_line(e)} "
+                          "(is `ray start --head` running there?)") from None
+
+
+def connect(address: str | None) -> int:
+    """Start a local Ray (no ``address``) or join the cluster at ``address``; returns its CPUs.
+    A cluster that cannot be reached, or has no CPU, is a BtlangError."""
+    import ray
+
+    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+    kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False, "logging_level": "ERROR"}
+    if address:
+        check_address(address)
+    try:
+        if address:
+            ray.init(address=address, **kwargs)
+        else:
+            ray.init(num_cpus=os.cpu_count() or 1, **kwargs)
+    except (ConnectionError, RuntimeError, ValueError, TimeoutError, OSError) as e:
+        where = f"the Ray cluster at {address}" if address else "a local Ray"
+        raise BtlangError(f"cannot start or reach {where}: {_first_line(e)}") from None
+    cpus = int(ray.cluster_resources().get("CPU", 0))
+    if cpus < 1:
+        ray.shutdown()
+        raise BtlangError(f"the Ray cluster at {address or 'localhost'} offers no CPU to run on")
+    return cpus
+
+
+def _task() -> Any:
+    """The remote function that runs one run to its end (defined here so that importing this
+    module does not import Ray)."""
+    import ray
+
+    @ray.remote(num_cpus=1, max_retries=RETRIES, retry_exceptions=False)
+    def run_task(config: dict, directory: str, fresh: int) -> str:
+        from btlang.evolution.config import EAConfig
+        from btlang.evolution.experiment import run_one
+
+        return run_one(EAConfig.from_dict(config), Path(directory), fresh)
+
+    return run_task.options(runtime_env={"env_vars": WORKER_ENV})
+
+
+def run_all(plan: Plan, out: Path, runs: list[int], address: str | None,
+            tick: Callable[[], None] = lambda: None) -> dict[int, str]:
+    """Run ``runs`` (numbers 1..plan.runs) of the experiment in ``out`` on Ray; ``tick()`` is
+    called about every second while they run. Ctrl-C cancels them (their checkpoints stay)."""
+    import ray
+
+    connect(address)
+    try:
+        task = _task()
+        pending = {task.remote(plan.run_config(k).to_dict(), str(run_directory(out, k).resolve()),
+                               plan.fresh): k for k in runs}
+        done: dict[int, str] = {}
+        try:
+            while pending:
+                ready, _ = ray.wait(list(pending), num_returns=1, timeout=POLL_S)
+                for ref in ready:
+                    k = pending.pop(ref)
+                    try:
+                        done[k] = ray.get(ref)
+                    except ray.exceptions.RayError as e:
+                        raise BtlangError(f"run {k} failed on Ray: {_last_line(e)}") from None
+                tick()
+        except BaseException:
+            for ref in pending:
+                ray.cancel(ref, force=True)
+            time.sleep(0.5)  # let the cancelled workers go before Ray shuts down
+            raise
+        return done
+    finally:
+        ray.shutdown()
