@@ -8,14 +8,13 @@ from __future__ import annotations
 import json
 import os
 import signal
-import sqlite3
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
+from runwatch import RAY_PROCESSES, generations, processes, recorded, rows, wait_for
 
 from btlang.cli.main import main
 
@@ -23,16 +22,6 @@ SETTINGS = ["--islands", "2", "--pop", "16", "--generations", "10", "--seconds",
             "--swap-every", "12", "--fresh", "8", "--seed", "5"]
 RUNS = 2
 BTC = [sys.executable, "-m", "btlang.cli.main"]
-
-
-def rows(db: Path, sql: str) -> list[tuple]:
-    with sqlite3.connect(f"file:{db}?mode=ro", uri=True) as c:
-        return c.execute(sql).fetchall()
-
-
-def generations(run: Path) -> list[tuple]:
-    return rows(run / "run.sqlite", "SELECT island, generation, best_id, mean_fitness, best_fitness, "
-                                    "pop_size FROM generations ORDER BY island, generation")
 
 
 def table(out: Path) -> list[dict]:
@@ -85,72 +74,39 @@ def test_each_run_is_the_btc_evolve_run_of_its_seed(reference, tmp_path):
     assert (solo / "best.bt").read_text() == (reference / "run-02" / "best.bt").read_text()
 
 
-def _wait_for(predicate, timeout_s: float, what: str) -> None:
-    end = time.monotonic() + timeout_s
-    while not predicate():
-        if time.monotonic() > end:
-            raise AssertionError(f"timed out waiting for {what}")
-        time.sleep(0.1)
-
-
-def _recorded(run: Path) -> int:
-    try:
-        return len(generations(run))
-    except sqlite3.Error:
-        return 0
-
-
 def test_an_interrupted_experiment_resumes_to_the_same_results(reference, tmp_path):
     out = tmp_path / "stopped"
     proc = subprocess.Popen([*BTC, "experiment", "--runs", str(RUNS), *SETTINGS, "--out", str(out),
                              "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        _wait_for(lambda: _recorded(out / "run-01") >= 2, 120, "run 1 to record a generation")
+        wait_for(lambda: recorded(out / "run-01") >= 2, 120, "run 1 to record a generation")
         proc.send_signal(signal.SIGTERM)
         _, err = proc.communicate(timeout=120)
     finally:
         proc.kill()
     assert proc.returncode == 130 and f"continue with btc experiment --resume {out}" in err
-    assert not (out / "run-02").exists() and 2 <= _recorded(out / "run-01") < 2 * 10
+    assert not (out / "run-02").exists() and 2 <= recorded(out / "run-01") < 2 * 10
     assert main(["experiment", "--resume", str(out), "--quiet"]) == 0
     for k in (1, 2):
         assert generations(out / f"run-0{k}") == generations(reference / f"run-0{k}")
     assert table(out) == table(reference)
 
 
-def _processes(words: tuple[str, ...]) -> list[int]:
-    """Pids of processes whose command line contains one of ``words``."""
-    found = []
-    for pid in os.listdir("/proc"):
-        if not pid.isdigit() or int(pid) == os.getpid():
-            continue
-        try:
-            cmd = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
-        except OSError:
-            continue
-        if any(w in cmd for w in words):
-            found.append(int(pid))
-    return found
-
-
-RAY_PROCESSES = ("raylet", "gcs_server", "ray::", "default_worker.py")
-
-
 def test_on_ray_the_results_are_the_same_and_a_killed_worker_costs_no_recorded_work(reference, tmp_path):
-    assert _processes(RAY_PROCESSES) == [], "a Ray is already running on this machine"
+    assert processes(RAY_PROCESSES) == [], "a Ray is already running on this machine"
     out = tmp_path / "ray"
     proc = subprocess.Popen([*BTC, "experiment", "--runs", str(RUNS), *SETTINGS, "--out", str(out),
                              "--engine", "ray", "--quiet"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         run = out / "run-01"
-        _wait_for(lambda: _recorded(run) >= 2, 240, "a Ray worker to record run 1's first generation")
+        wait_for(lambda: recorded(run) >= 2, 240, "a Ray worker to record run 1's first generation")
         before = rows(run / "run.sqlite", "SELECT island, generation, recorded FROM generations")
-        workers = _processes(("ray::run_task",))
+        workers = processes(("ray::run_task",))
         assert workers, "no Ray worker running a run"
         for pid in workers[:1]:
             os.kill(pid, signal.SIGKILL)
-        killed_at = _recorded(run)
+        killed_at = recorded(run)
         _, err = proc.communicate(timeout=300)
     finally:
         proc.kill()
@@ -163,7 +119,7 @@ def test_on_ray_the_results_are_the_same_and_a_killed_worker_costs_no_recorded_w
     for k in (1, 2):
         assert generations(out / f"run-0{k}") == generations(reference / f"run-0{k}")
     assert table(out) == table(reference)
-    _wait_for(lambda: _processes(RAY_PROCESSES) == [], 30, "the local Ray to stop")
+    wait_for(lambda: processes(RAY_PROCESSES) == [], 30, "the local Ray to stop")
 
 
 def reference_like(tmp_path: Path) -> Path:

@@ -56,6 +56,7 @@ from btlang.evolution.results import write_results
 
 if TYPE_CHECKING:
     from btlang.evolution.fresh import FreshResult
+    from btlang.evolution.ray_engine import RayEvaluator
     from btlang.evolution.run import Evolution, GenerationSummary
     from btlang.evolution.transport import ZmqTransport
 
@@ -82,6 +83,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="with --bind: spend at least this many wall seconds per generation, so that a "
                         "fast machine keeps hearing a slow one (default: no pacing; kept for --resume)")
     add_keys_option(p)
+    p.add_argument("--engine", choices=("local", "ray"),
+                   help="where the simulations run: local (this process, default) or ray (Ray actors, "
+                        "each evaluating a group of islands; kept for --resume)")
+    p.add_argument("--address", metavar="ADDR",
+                   help="with --engine ray: join the Ray cluster at ADDR instead of starting a local Ray")
+    p.add_argument("--actors", type=int, metavar="N",
+                   help="with --engine ray: this many actors (default: one per island, at most one per "
+                        "CPU of the cluster)")
     p.add_argument("--out", help="run directory (default runs/evolve-YYYYmmdd-HHMMSS)")
     p.add_argument("--resume", metavar="DIR", help="continue the run checkpointed in DIR")
     p.add_argument("--fresh", type=int, default=256, metavar="N",
@@ -114,6 +123,43 @@ def _check_simulation(config: EAConfig) -> None:
         flags_only.reality()
     config.simulation()
     config.reality()
+
+
+def engine_settings(args: argparse.Namespace, saved: dict | None) -> dict | None:
+    """The Ray settings of a run (``{"name": "ray", "address", "actors"}``), or None for the local
+    engine: from the flags, or on --resume the saved ones (a different --engine is refused)."""
+    saved_name = (saved or {}).get("name", "local")
+    if args.engine is not None and saved is not None and args.engine != saved_name:
+        raise BtlangError(f"this run was made with --engine {saved_name}; resume it with --engine "
+                          f"{saved_name} (or without --engine)")
+    name = args.engine or saved_name
+    if name != "ray":
+        if args.address is not None or args.actors is not None:
+            raise UsageError("--address and --actors need --engine ray")
+        return None
+    if args.bind or args.peers:
+        raise UsageError("--engine ray runs a run's islands together; --bind/--peer link runs over ZeroMQ")
+    if args.actors is not None and args.actors < 1:
+        raise UsageError("--actors must be at least 1")
+    settings = dict(saved or {"name": "ray", "address": None, "actors": None})
+    if args.address is not None:
+        settings["address"] = args.address
+    if args.actors is not None:
+        settings["actors"] = args.actors
+    if settings.get("address"):
+        from btlang.evolution.ray_engine import check_address
+
+        check_address(str(settings["address"]))
+    return settings
+
+
+def _evaluator(config: EAConfig, engine: dict | None) -> RayEvaluator | None:
+    """The Ray evaluator of a run with ``--engine ray``, or None (the in-process simulator)."""
+    if engine is None:
+        return None
+    from btlang.evolution.ray_engine import RayEvaluator
+
+    return RayEvaluator(config, engine.get("address"), engine.get("actors"))
 
 
 def _open_link(network: dict | None) -> ZmqTransport | None:
@@ -236,13 +282,19 @@ def run(args: argparse.Namespace) -> int:
         network = network_settings(args, saved_network(out))
         store = RunStore.open(out)
         link = None
+        evaluate = None
         try:
+            engine = engine_settings(args, store.config.get("engine"))
             link = _open_link(network)  # before the simulator compiles: broadcasts queue meanwhile
-            evo = Evolution.resume(out, store=store, generations=args.generations, minutes=args.minutes,
-                                   link=link, network=network)
+            if engine is not None:
+                evaluate = _evaluator(EAConfig.from_dict(store.config), engine)
+            evo = Evolution.resume(out, evaluate, store=store, generations=args.generations,
+                                   minutes=args.minutes, link=link, network=network)
         except BaseException:
             if link is not None:
                 link.close()
+            if evaluate is not None:
+                evaluate.close()
             store.close(None)
             raise
         if not args.quiet:
@@ -250,6 +302,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         config = _config(args)
         network = network_settings(args, None)
+        engine = engine_settings(args, None)
         _check_simulation(config)
         out = Path(args.out) if args.out else Path("runs") / datetime.now().strftime("evolve-%Y%m%d-%H%M%S")
         if (out / CHECKPOINT).exists() or ((out / "run.sqlite").exists() and not _never_began(out)):
@@ -261,7 +314,9 @@ def run(args: argparse.Namespace) -> int:
                       "before the first checkpoint); starting it again in place")
         link = _open_link(network)  # before the simulator compiles: broadcasts queue meanwhile
         try:
-            extra = {} if network is None else {"network": network}
+            extra: dict[str, object] = {} if network is None else {"network": network}
+            if engine is not None:
+                extra["engine"] = engine
             store = RunStore.create(out, dict(config.to_dict(), **extra))
         except BaseException:
             if link is not None:
@@ -281,11 +336,20 @@ def run(args: argparse.Namespace) -> int:
                 print(f"btc evolve: islands join the network on {link.bound_endpoint}, "
                       f"peers {' '.join(network['peers']) if network else ''} (not reproducible)")
             print("btc evolve: compiling the simulator (once per process) ...", flush=True)
+        evaluate = None
         try:
-            evo = Evolution.new(config, out_dir=out, store=store, link=link, network=network, host=host)
+            if engine is not None:
+                if not args.quiet:
+                    where = f"the cluster at {engine['address']}" if engine.get("address") else "a local Ray"
+                    print(f"btc evolve: simulations on Ray actors ({where})", flush=True)
+                evaluate = _evaluator(config, engine)
+            evo = Evolution.new(config, evaluate, out_dir=out, store=store, link=link,
+                                network=network, host=host)
         except BaseException:
             if link is not None:
                 link.close()
+            if evaluate is not None:
+                evaluate.close()
             store.close("failed")
             raise
     start = time.perf_counter()

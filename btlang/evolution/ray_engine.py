@@ -1,4 +1,5 @@
-"""Runs of an experiment as Ray tasks (``btc experiment --engine ray [--address ADDR]``).
+"""Ray for scale-out: the runs of an experiment as Ray tasks (``btc experiment --engine ray``)
+and the simulations of one run on Ray actors (``btc evolve --engine ray``, ``RayEvaluator``).
 
 With no address Ray starts locally on this machine's cores (and stops again at the end); with
 one it joins a running cluster (``ray start --head`` on one machine, ``ray start --address``
@@ -19,7 +20,10 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from btlang.errors import BtlangError
+from btlang.evolution.config import EAConfig
 from btlang.evolution.experiment import Plan, run_directory
 
 RETRIES = 5
@@ -124,4 +128,86 @@ def run_all(plan: Plan, out: Path, runs: list[int], address: str | None,
             raise
         return done
     finally:
+        ray.shutdown()
+
+
+# --- one run's simulations on Ray actors (btc evolve --engine ray) --------------------------
+
+
+def _actor_class() -> Any:
+    """The actor that evaluates a group of islands' trees: it builds the run's simulator once and
+    keeps it for the whole run. Ray restarts a dead actor and retries its call (``RETRIES``):
+    an evaluation is a pure function of (trees, scenarios, seed), so the retry gives the same
+    fitness."""
+    import ray
+
+    @ray.remote(num_cpus=1, max_restarts=RETRIES, max_task_retries=RETRIES)
+    class IslandEvaluator:
+        def __init__(self, config: dict, max_sims: int) -> None:
+            from btlang.evolution.config import EAConfig
+            from btlang.evolution.evaluator import SimulatorEvaluator
+
+            self.evaluate = SimulatorEvaluator(EAConfig.from_dict(config), max_sims)
+
+        def __call__(self, trees: list, scenarios: Any) -> Any:
+            return self.evaluate(trees, scenarios)
+
+    return IslandEvaluator.options(runtime_env={"env_vars": WORKER_ENV})  # type: ignore[attr-defined]
+
+
+class RayEvaluator:
+    """The EA's ``evaluate(trees, scenario_ids)`` with the simulations on ``actors`` Ray actors,
+    each evaluating a contiguous group of islands (the driver passes every island's trees in
+    island order, ``islands * pop * evaluations`` of them). Selection, migration, breeding, the
+    real swarm, the store and the checkpoints stay in the driver process, so a run on Ray is
+    the same computation as in one process: the simulator's randomness is keyed by (seed,
+    scenario, robot, tick), not by the batch a simulation runs in."""
+
+    def __init__(self, config: EAConfig, address: str | None, actors: int | None = None) -> None:
+        import ray
+
+        cpus = connect(address)
+        n = actors if actors is not None else min(config.islands, cpus)
+        if not 1 <= n <= config.islands:
+            ray.shutdown()
+            raise BtlangError(f"--actors must be 1..{config.islands} (the islands), got {n}")
+        if n > cpus:
+            ray.shutdown()
+            raise BtlangError(f"the Ray cluster offers {cpus} CPUs, fewer than the {n} actors asked for "
+                              f"(give --actors {cpus} or fewer)")
+        self.config = config
+        self.groups = [list(g) for g in np.array_split(np.arange(config.islands), n)]
+        per_island = config.pop * config.evaluations
+        actor = _actor_class()
+        self.actors = [actor.remote(config.to_dict(), max(1, len(g) * per_island)) for g in self.groups]
+        self.simulations = 0
+        self.seconds = 0.0
+
+    def __call__(self, trees: list, scenario_ids: np.ndarray) -> np.ndarray:
+        import ray
+
+        scenarios = np.asarray(scenario_ids, dtype=np.uint32)
+        if len(trees) != len(scenarios) or len(trees) % self.config.islands:
+            raise ValueError(f"{len(trees)} trees for {len(scenarios)} scenarios of "
+                             f"{self.config.islands} islands")
+        per_island = len(trees) // self.config.islands
+        refs = []
+        for actor, group in zip(self.actors, self.groups, strict=True):
+            lo, hi = group[0] * per_island, (group[-1] + 1) * per_island
+            refs.append(actor.__call__.remote(trees[lo:hi], scenarios[lo:hi]))
+        start = time.perf_counter()
+        try:
+            parts = ray.get(refs)
+        except ray.exceptions.RayError as e:
+            raise BtlangError(f"an evaluation failed on Ray: {_last_line(e)}") from None
+        self.seconds += time.perf_counter() - start
+        self.simulations += len(trees)
+        return np.concatenate(parts).astype(np.float64)
+
+    def close(self) -> None:
+        import ray
+
+        for a in self.actors:
+            ray.kill(a)
+        self.actors = []
         ray.shutdown()

@@ -299,10 +299,14 @@ class Evolution:
                 time.sleep(min(PACE_POLL_S, left))
 
     def close(self) -> None:
-        """Close the network link, if any (the in-process hub needs nothing)."""
+        """Close the network link, if any (the in-process hub needs nothing), and an evaluator
+        that holds workers (``btlang.evolution.ray_engine.RayEvaluator``)."""
         if self.bridge is not None:
             self.bridge.close()
             self.bridge = None
+        close = getattr(self.evaluate, "close", None)
+        if callable(close):
+            close()
 
     @property
     def clashes(self) -> set[int]:
