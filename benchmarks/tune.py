@@ -30,8 +30,8 @@ from scipy import stats
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from btlang.analysis.tune import COMPARE_SEED as DEFAULT_COMPARE_SEED  # noqa: E402
 from btlang.analysis.tune import tunable_constants  # noqa: E402
-from btlang.cli.cmd_tune import DEFAULT_COMPARE_SEED  # noqa: E402
 from btlang.parser import parse_file  # noqa: E402
 from btlang.stats import mean_ci95  # noqa: E402
 from runtime import api  # noqa: E402

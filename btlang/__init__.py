@@ -25,26 +25,27 @@ _PROVIDERS = {
     "parse": "trees", "load": "trees", "to_text": "trees", "reduce": "trees", "equivalent": "trees",
     "explain": "trees",
     "simulate": "simulation", "metrics": "simulation", "draw_trails": "simulation",
-    "evolve": "runs", "open_run": "runs",
+    "evolve": "runs", "open_run": "runs", "experiment": "experiments", "open_experiment": "experiments",
     "tune": "tuning",
     "SimConfig": "simulation", "EAConfig": "runs",
     "Node": "trees", "Reduced": "trees", "Equivalence": "trees", "Explanation": "trees",
     "Simulation": "simulation", "TrajectoryLog": "simulation", "Generation": "runs", "Run": "runs",
-    "Tuned": "tuning",
+    "Experiment": "experiments", "Tuned": "tuning",
     "BtlangError": "trees", "ParseError": "trees", "UsageError": "trees",
 }
 
 __all__ = [
     "parse", "load", "to_text", "reduce", "equivalent", "explain",
     "simulate", "metrics", "draw_trails",
-    "evolve", "open_run", "tune",
+    "evolve", "open_run", "experiment", "open_experiment", "tune",
     "SimConfig", "EAConfig",
     "Node", "Reduced", "Equivalence", "Explanation", "Simulation", "TrajectoryLog", "Generation", "Run",
-    "Tuned",
+    "Experiment", "Tuned",
     "BtlangError", "ParseError", "UsageError",
 ]
 
 if TYPE_CHECKING:
+    from btlang.api.experiments import Experiment, experiment, open_experiment
     from btlang.api.runs import EAConfig, Generation, Run, evolve, open_run
     from btlang.api.simulation import SimConfig, Simulation, TrajectoryLog, draw_trails, metrics, simulate
     from btlang.api.trees import (

@@ -372,12 +372,17 @@ def test_the_ten_line_script_of_the_page_runs_at_a_tiny_size(tmp_path, monkeypat
 # --- tuning ----------------------------------------------------------------------------------
 
 def test_tune_gives_btc_tune_result_and_its_defaults(tmp_path, capsys):
-    from btlang.api import tuning
+    import argparse
+
     from btlang.cli import cmd_tune
 
-    assert (tuning.EVALS, tuning.SIMS, tuning.SIGMA, tuning.COMPARE_SEED, tuning.COMPARE_RUNS) == (
-        cmd_tune.DEFAULT_EVALS, cmd_tune.DEFAULT_SIMS, cmd_tune.DEFAULT_SIGMA, cmd_tune.DEFAULT_COMPARE_SEED,
-        cmd_tune.DEFAULT_COMPARE_RUNS)
+    parser = argparse.ArgumentParser()
+    cmd_tune.add_arguments(parser)
+    flags = vars(parser.parse_args(["tree.bt", "-o", "tuned.bt"]))
+    defaults = {n: p.default for n, p in inspect.signature(btlang.tune).parameters.items()
+                if p.default is not inspect.Parameter.empty and n not in ("config", "progress")}
+    assert defaults == {n: flags[n] for n in defaults}  # btc tune's defaults, each
+    assert (flags["robots"], flags["seconds"]) == (btlang.SimConfig().robots, btlang.SimConfig().seconds)
     tree = btlang.load(PAPER_TREE)
     world = btlang.SimConfig(seconds=2)
     seen: list = []
@@ -392,9 +397,13 @@ def test_tune_gives_btc_tune_result_and_its_defaults(tmp_path, capsys):
     assert tuned.before.tolist() == cli["fitness_before"] and tuned.after.tolist() == cli["fitness_after"]
     assert tuned.p == pytest.approx(cli["comparison"]["p"], nan_ok=True)
     assert tuple(seen) == tuned.history and len(seen) == 1
-    fresh = btlang.simulate(tree, world, sims=16, seed=tuning.COMPARE_SEED)  # the comparison's scenarios
+    fresh = btlang.simulate(tree, world, sims=16, seed=defaults["compare_seed"])  # the fresh scenarios
     assert tuned.before.tolist() == fresh.fitness.tolist()
     with pytest.raises(btlang.UsageError, match="differ"):
         btlang.tune(tree, world, seed=5, compare_seed=5)
     with pytest.raises(btlang.BtlangError, match="no constants"):
         btlang.tune(btlang.parse("(sel avoiding bfront)"), world)
+    with pytest.raises(btlang.UsageError, match=r"^popsize must be at least 2, got 1$"):  # btc tune's checks,
+        btlang.tune(tree, world, popsize=1)  # each naming the argument rather than the flag
+    with pytest.raises(btlang.UsageError, match=r"^popsize \* sims \(8 \* 4096\) must be at most 16384 "):
+        btlang.tune(tree, world, popsize=8, sims=4096)

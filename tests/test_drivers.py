@@ -78,3 +78,32 @@ def test_sweep_runs_each_setting_and_reports_its_champions_fresh_fitness(tmp_pat
         assert opened.fresh[0].mean == r["fresh_mean"] and opened.fresh[0].n == r["fresh_n"] == 8
         assert btlang.parse(r["champion"]) == opened.champion
         assert r["ea_fitness"] == opened.history[-1].ea_fitness
+
+
+def test_paper_experiment_prints_table2_beside_the_papers_and_saves_figure2(tmp_path):
+    out = tmp_path / "experiment"
+    done = run("paper_experiment.py", "--tiny", "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    exp = btlang.open_experiment(out)
+    c = exp.config
+    assert exp.finished and len(exp.runs) == 2 and exp.fresh == 8
+    assert (c.ea, c.islands, c.pop, c.total_generations, c.robots, c.seconds) == ("default", 2, 16, 3, 4, 5.0)
+    columns, rows = exp.table2()
+    lines = [ln.split() for ln in done.stdout.splitlines()]
+    header = next(ln for ln in lines if ln[:2] == ["run", "seed"])
+    assert header[:len(columns) - 1] == columns[:-1] and header[-1] == "fresh" and "f_real7" in header
+    printed = {ln[0] if ln[0] != "paper" else " ".join(ln[:2]): ln[-len(header):] for ln in lines
+               if ln and ln[0] in ("1", "2", "mean", "σ", "paper")}
+    for row in rows:  # the experiment's Table 2 as the API reads it back
+        for column in ("f_EA", "f_real1", "fresh"):
+            assert printed[row["run"]][header.index(column)] == f"{row[column]:.3f}"
+    paper = {k: [printed[f"paper {k}"][header.index(f"f_real{j}")] for j in range(1, 8)]
+             for k in ("mean", "σ")}
+    assert paper == {"mean": ["0.004", "0.003", "0.046", "0.060", "0.061", "0.033", "0.085"],
+                     "σ": ["0.053", "0.062", "0.084", "0.066", "0.054", "0.076", "0.113"]}
+    assert [printed[f"paper {k}"][header.index("f_EA")] for k in ("mean", "σ")] == ["0.205", "0.037"]
+    assert (out / "figure2.png").read_bytes()[:4] == b"\x89PNG"
+    other = run("paper_experiment.py", "--tiny", "--out", str(out), "--seed", "7")  # not the folder's plan
+    assert other.returncode == 1
+    assert other.stderr.splitlines()[-1].startswith(
+        f"paper_experiment: error: {out}: holds another experiment (seed 0 there, 7 asked)")

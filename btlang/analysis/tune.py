@@ -13,6 +13,11 @@ tunes for: every candidate of every generation on the same ``sims`` scenarios (c
 numbers: tuning seed, scenario ids 0..sims-1; with ``resample``, generation g on ids
 g*sims .. (g+1)*sims-1 instead), (1-w)·mean f_raw(R robots) + w·mean f_raw(1 robot).
 ``compare`` is the before/after verdict: Welch's t-test (scipy) on fresh runs.
+
+``plan_tuning`` and ``run_tuning`` are a whole tuning, as ``btc tune`` and ``btlang.tune`` both
+run it: the settings checked (``TunePlan``), then CMA-ES on the swarm objective and the fresh
+comparison of the original and the tuned tree (``Tuning``). The defaults (``EVALS``, ``SIMS``,
+``SIGMA``, ``COMPARE_SEED``, ``COMPARE_RUNS``) are both callers'.
 """
 
 from __future__ import annotations
@@ -25,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from btlang.ast import Node, iter_preorder
-from btlang.errors import BtlangError
+from btlang.errors import BtlangError, UsageError
 from btlang.gp.operators import arg_codes
 from btlang.nodes import PARAM_RANGES
 
@@ -303,3 +308,145 @@ def compare(before: Sequence[float] | np.ndarray, after: Sequence[float] | np.nd
     ma, sa, ca = mean_ci95(a)
     res = stats.ttest_ind(a, b, equal_var=False)
     return Comparison(len(b), mb, sb, cb, ma, sa, ca, float(res.statistic), float(res.pvalue))
+
+
+# -- a tuning, start to end (btc tune and btlang.tune) ---------------------------------------
+
+EVALS = 240  # CMA-ES evaluations: 30 generations of 8 for a four-constant tree
+SIMS = 256  # scenarios per evaluation (benchmarks/tune.py: better than 128 sims x 480 evals)
+SIGMA = 1.0  # initial CMA step, in units of each constant's scale
+COMPARE_SEED = 1000003  # the fresh comparison's scenarios (never the tuning seed)
+COMPARE_RUNS = 1000
+MAX_LAUNCH = 16384  # simulations of one launch (popsize * sims), as runtime.api.MAX_BATCH
+
+
+@dataclass(frozen=True)
+class TunePlan:
+    """A checked tuning (``plan_tuning``): the tree, its constants to tune, the swarm size the
+    objective is for and every optimiser and comparison setting, ``popsize`` decided."""
+
+    tree: Node
+    constants: tuple[Constant, ...]
+    nodes: tuple[int, ...] | None
+    robots: int
+    evals: int
+    sims: int
+    popsize: int
+    sigma: float
+    seed: int
+    single_weight: float
+    resample: bool
+    compare_seed: int
+    compare_runs: int
+
+    @property
+    def generations(self) -> int:
+        """Whole CMA-ES generations the budget holds."""
+        return self.evals // self.popsize
+
+
+@dataclass(frozen=True, eq=False)
+class Tuning:
+    """What ``run_tuning`` found: the tuned tree and values (``tuned``, one per constant), f_raw of
+    the original (``before``) and the tuned tree (``after``) on the same fresh scenarios, their
+    ``comparison``, the 1-robot one (``single``; None unless asked for), the optimiser's result and
+    the simulations spent."""
+
+    plan: TunePlan
+    tree: Node
+    tuned: tuple[float, ...]
+    before: np.ndarray
+    after: np.ndarray
+    comparison: Comparison
+    single: Comparison | None
+    result: OptimResult
+    simulations: int
+
+
+def _named(name: str) -> str:
+    return name
+
+
+def _population(popsize: int | None, n_constants: int, sims: int, evals: int,
+                name: Callable[[str], str]) -> int:
+    size = popsize or 4 + int(3 * math.log(n_constants))  # cma's default
+    if size < 2:
+        raise UsageError(f"{name('popsize')} must be at least 2, got {size}")
+    if size * sims > MAX_LAUNCH:
+        raise UsageError(f"{name('popsize')} * {name('sims')} ({size} * {sims}) must be at most {MAX_LAUNCH} "
+                         "simulations per generation")
+    if evals < size:
+        raise UsageError(f"{name('evals')} ({evals}) must hold one generation of {size} candidates")
+    return size
+
+
+def plan_tuning(tree: Node, robots: int, *, nodes: Sequence[int] | None = None, evals: int = EVALS,
+                sims: int = SIMS, popsize: int | None = None, sigma: float = SIGMA, seed: int = 0,
+                single_weight: float = 0.0, resample: bool = False, compare_seed: int = COMPARE_SEED,
+                compare_runs: int = COMPARE_RUNS, source: str | None = None,
+                name: Callable[[str], str] = _named) -> TunePlan:
+    """The tuning of ``tree``'s constants (those of ``nodes``, default all) for a swarm of
+    ``robots``, checked before any simulation: a BtlangError for bad ``nodes`` or a tree without
+    constants (``source`` names the tree), then a UsageError for a bad setting, each named by
+    ``name(setting)`` (``btc tune`` names its flags). ``popsize`` None is cma's default."""
+    from runtime.config import MAX_ROBOTS
+
+    constants = tunable_constants(tree, nodes)
+    if not constants:
+        raise BtlangError(f"{source + ': ' if source else ''}the tree has no constants to tune")
+    if not 1 <= robots <= MAX_ROBOTS:
+        raise UsageError(f"{name('robots')} must be 1..{MAX_ROBOTS}, got {robots}")
+    if seed == compare_seed:
+        raise UsageError(f"{name('seed')} and {name('compare_seed')} must differ (both {seed}): the "
+                         "comparison runs on scenarios the tuning never saw")
+    if compare_runs < 2:
+        raise UsageError(f"{name('compare_runs')} must be at least 2 (Welch's t-test), got {compare_runs}")
+    size = _population(popsize, len(constants), sims, evals, name)
+    return TunePlan(tree, tuple(constants), None if nodes is None else tuple(nodes), robots, evals, sims,
+                    size, float(sigma), seed, float(single_weight), resample, compare_seed, compare_runs)
+
+
+def run_tuning(plan: TunePlan, world: Any, *, arch: str = "cpu", single: bool = False,
+               on_generation: Callable[[Generation], None] | None = None) -> Tuning:
+    """Tune as ``plan`` says, in ``world`` (a ``runtime.config.SimConfig``; each swarm size is
+    ``world`` with that many robots): CMA-ES on common random numbers, then the original and the
+    tuned tree on ``plan.compare_runs`` fresh scenarios of ``plan.compare_seed``; with ``single``
+    (and a single-robot weight on a larger swarm) also on one robot. ``on_generation`` is called
+    after each CMA-ES generation."""
+    from dataclasses import replace
+
+    from runtime.simulator import Simulator
+
+    simulators: dict[int, Simulator] = {}
+
+    def simulator(robots: int) -> Simulator:
+        if robots not in simulators:
+            simulators[robots] = Simulator(replace(world, robots=robots), plan.popsize * plan.sims, arch=arch,
+                                           max_trees=plan.popsize)
+        return simulators[robots]
+
+    tree, constants = plan.tree, plan.constants
+    objective = SwarmObjective(simulator, plan.robots, plan.sims, plan.seed, plan.single_weight,
+                               resample=plan.resample)
+
+    def score(values: np.ndarray, generation: int) -> np.ndarray:
+        return objective([substitute(tree, constants, v) for v in values], generation)
+
+    result = cma_maximise(score, [c.value for c in constants], [c.scale for c in constants],
+                          [c.bounds for c in constants], evals=plan.evals, seed=plan.seed, sigma0=plan.sigma,
+                          popsize=plan.popsize, on_generation=on_generation)
+    tuned_tree = substitute(tree, constants, result.values)
+    tuned = tuple(c.value for c in tunable_constants(tuned_tree, plan.nodes))
+    before, after = _fresh(simulator(plan.robots), plan, tuned_tree)
+    one = None
+    if single and plan.single_weight and plan.robots != 1:
+        one = compare(*_fresh(simulator(1), plan, tuned_tree))
+    fresh = 2 * plan.compare_runs * (2 if one is not None else 1)
+    return Tuning(plan, tuned_tree, tuned, before, after, compare(before, after), one, result,
+                  objective.simulations + fresh)
+
+
+def _fresh(simulator: Any, plan: TunePlan, tuned: Node) -> tuple[np.ndarray, np.ndarray]:
+    """f_raw of the original and the tuned tree on the comparison's fresh scenarios."""
+    f = batch_fitness(simulator, [plan.tree, tuned], plan.compare_runs, plan.compare_seed)
+    return f[0], f[1]

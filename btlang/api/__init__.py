@@ -3,6 +3,7 @@
 Import it from there (``import btlang``; ``btlang.simulate(...)``): the names load lazily, each
 with its module below, so ``import btlang`` stays as light as the front end. Modules:
 ``trees`` (parse, load, to_text, reduce, equivalent, explain), ``simulation`` (simulate,
-metrics, draw_trails), ``runs`` (evolve, open_run), ``tuning`` (tune) and ``arguments`` (the
-checks of what a caller passes). Stage: above analysis, below the CLI (docs/architecture.md).
+metrics, draw_trails), ``runs`` (evolve, open_run), ``experiments`` (experiment,
+open_experiment), ``tuning`` (tune) and ``arguments`` (the checks of what a caller passes).
+Stage: above analysis, below the CLI (docs/architecture.md).
 """

@@ -28,12 +28,22 @@ from btlang.cli.evolution_options import (
     refuse_changes_on_resume,
 )
 from btlang.errors import BtlangError, UsageError
-from btlang.evolution.experiment import ENGINES, Plan, create_plan, read_plan, run_directory, run_state
+from btlang.evolution.experiment import (
+    ENGINES,
+    FRESH,
+    RUNS,
+    Plan,
+    create_plan,
+    pending_runs,
+    read_plan,
+    run_directory,
+    run_pending,
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     d = DEFAULTS
-    p.add_argument("--runs", type=int, help="independent runs (default 20, as the paper's Table 2)")
+    p.add_argument("--runs", type=int, help=f"independent runs (default {RUNS}, as the paper's Table 2)")
     p.add_argument("--islands", type=int, help=f"islands per run (default {d.islands})")
     add_population_options(p, per=" per island")
     p.add_argument("--swap-every", type=float,
@@ -44,7 +54,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     real.add_argument("--no-real-swarm", dest="real_swarm", action="store_false", help="skip the real swarm")
     p.add_argument("--fresh", type=int, metavar="N",
                    help="held-out scenarios per candidate in each run's fresh evaluation "
-                        "(default 256; 0: skip)")
+                        f"(default {FRESH}; 0: skip)")
     p.add_argument("--out", metavar="DIR", help="a new (or empty) folder for the experiment")
     p.add_argument("--resume", metavar="DIR", help="continue the experiment in DIR")
     p.add_argument("--engine", choices=ENGINES, default="local",
@@ -73,7 +83,8 @@ def _plan(args: argparse.Namespace) -> tuple[Path, Plan]:
     with flag_values():
         config = base_config(args).with_overrides(islands=args.islands, swap_every=args.swap_every,
                                                   real_swarm=args.real_swarm, **overrides)
-        plan = Plan(20 if args.runs is None else args.runs, config, 256 if args.fresh is None else args.fresh)
+        plan = Plan(RUNS if args.runs is None else args.runs, config,
+                    FRESH if args.fresh is None else args.fresh)
     _check_simulation(config)
     out = Path(args.out)
     create_plan(out, plan)
@@ -98,28 +109,23 @@ def _outputs(args: argparse.Namespace, out: Path) -> None:
 
 def _run_local(out: Path, plan: Plan, pending: list[int], quiet: bool) -> bool:
     """Run ``pending`` one after another; False when Ctrl-C or SIGTERM stopped them."""
-    from btlang.evolution.experiment import run_one
-
     stopper = Stopper("btc experiment: stopping after this generation (Ctrl-C again to abandon it)")
     previous = {s: signal.signal(s, stopper) for s in (signal.SIGINT, signal.SIGTERM)}
+
+    def starting(k: int) -> None:
+        if not quiet:
+            print(f"btc experiment: run {k}/{plan.runs} (seed {plan.run_config(k).seed}) -> "
+                  f"{run_directory(out, k)}", flush=True)
+
     try:
-        for k in pending:
-            config = plan.run_config(k)
-            if not quiet:
-                print(f"btc experiment: run {k}/{plan.runs} (seed {config.seed}) -> {run_directory(out, k)}",
-                      flush=True)
-            status = run_one(config, run_directory(out, k), plan.fresh, should_stop=lambda: stopper.requested)
-            if status != "finished":
-                return False
+        return run_pending(out, plan, pending, should_stop=lambda: stopper.requested, on_run=starting)
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)
-    return True
 
 
 def _run_ray(out: Path, plan: Plan, pending: list[int], address: str | None, quiet: bool) -> None:
     from btlang.analysis.experiment import run_results
-    from btlang.evolution.ray_engine import run_all
 
     total = plan.runs * plan.config.total_generations
     last = [-1, time.monotonic()]
@@ -140,7 +146,7 @@ def _run_ray(out: Path, plan: Plan, pending: list[int], address: str | None, qui
               f"{'the cluster at ' + address if address else 'a local Ray'} ...", flush=True)
     previous = signal.signal(signal.SIGTERM, signal.default_int_handler)  # SIGTERM stops as Ctrl-C does
     try:
-        run_all(plan, out, pending, address, tick)
+        run_pending(out, plan, pending, engine="ray", address=address, tick=tick)
     finally:
         signal.signal(signal.SIGTERM, previous)
 
@@ -163,7 +169,7 @@ def run(args: argparse.Namespace) -> int:
         check_address(args.address)  # before the experiment folder is made
     out, plan = _plan(args)
     c = plan.config
-    pending = [k for k in range(1, plan.runs + 1) if run_state(run_directory(out, k)) != "finished"]
+    pending = pending_runs(out, plan)
     if not args.quiet:
         print(f"btc experiment: {plan.runs} runs of {c.ea} EA, {c.islands} islands x {c.pop}, "
               f"{c.total_generations} generations, seeds {c.seed}..{c.seed + plan.runs - 1}; "

@@ -1,11 +1,12 @@
 """``btc tune TREE -o TUNED``: tune a tree's constants with CMA-ES on common random numbers, then
 compare before and after on fresh runs with Welch's t-test (the paper's section 4.3, Table 3;
-docs/analysis.md). The optimiser and the statistics live in ``btlang.analysis.tune``."""
+docs/analysis.md). A thin layer: the flags go to ``btlang.analysis.tune.plan_tuning`` and
+``run_tuning`` (what ``btlang.tune`` runs too); this module writes the tuned tree with its header,
+Table 3, the JSON report and the figure."""
 
 from __future__ import annotations
 
 import argparse
-import math
 import textwrap
 import time
 from typing import Any
@@ -13,18 +14,23 @@ from typing import Any
 import numpy as np
 
 from btlang.analysis.tables import Row
-from btlang.analysis.tune import Comparison
+from btlang.analysis.tune import (
+    COMPARE_RUNS,
+    COMPARE_SEED,
+    EVALS,
+    SIGMA,
+    SIMS,
+    Comparison,
+    TunePlan,
+    Tuning,
+    plan_tuning,
+    run_tuning,
+)
+from btlang.ast import Node
 from btlang.cli.analysis_options import add_output_arguments, check_outputs, write_outputs
 from btlang.cli.arguments import duration, positive_float, positive_int
-from btlang.errors import BtlangError, UsageError
+from btlang.errors import UsageError
 from runtime.taichi_env import ARCHES
-
-DEFAULT_EVALS = 240  # CMA-ES evaluations: 30 generations of 8 for a four-constant tree
-DEFAULT_SIMS = 256  # scenarios per evaluation (benchmarks/tune.py: better than 128 sims x 480 evals)
-DEFAULT_COMPARE_SEED = 1000003  # the fresh comparison's scenarios (never the tuning seed)
-DEFAULT_COMPARE_RUNS = 1000
-DEFAULT_SIGMA = 1.0  # initial CMA step, in units of each constant's scale
-MAX_LAUNCH = 16384  # simulations of one launch (popsize * sims), as runtime.api.MAX_BATCH
 
 
 def _nodes(text: str) -> list[int]:
@@ -64,27 +70,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="where to write the tuned tree (.bt, with a header saying how it was made)")
     parser.add_argument("--nodes", type=_nodes, metavar="N,N,...",
                         help="tune only the constants of these nodes (btc show's numbers; default all)")
-    parser.add_argument("--evals", type=positive_int, default=DEFAULT_EVALS,
-                        help=f"CMA-ES evaluation budget, whole generations (default {DEFAULT_EVALS})")
-    parser.add_argument("--sims", type=positive_int, default=DEFAULT_SIMS,
-                        help=f"scenarios per evaluation (default {DEFAULT_SIMS})")
+    parser.add_argument("--evals", type=positive_int, default=EVALS,
+                        help=f"CMA-ES evaluation budget, whole generations (default {EVALS})")
+    parser.add_argument("--sims", type=positive_int, default=SIMS,
+                        help=f"scenarios per evaluation (default {SIMS})")
     parser.add_argument("--resample", action="store_true",
                         help="new common scenarios each generation (default: every generation on "
                              "scenarios 0..SIMS-1)")
     parser.add_argument("--popsize", type=positive_int,
                         help="candidates per CMA-ES generation (default cma's, 4 + floor(3 ln n))")
-    parser.add_argument("--sigma", type=positive_float, default=DEFAULT_SIGMA,
-                        help=f"initial step, in units of each constant's scale (default {DEFAULT_SIGMA:g})")
+    parser.add_argument("--sigma", type=positive_float, default=SIGMA,
+                        help=f"initial step, in units of each constant's scale (default {SIGMA:g})")
     parser.add_argument("--single-weight", type=_weight, default=0.0, metavar="W",
                         help="objective (1-W)*f(ROBOTS) + W*f(1 robot) (default 0)")
     parser.add_argument("--seed", type=_seed, default=0,
                         help="CMA-ES seed and the tuning scenarios' seed (default 0)")
     parser.add_argument("--robots", type=positive_int, default=9, help="swarm size (default 9)")
     parser.add_argument("--seconds", type=duration, default=60.0, help="simulated time per run (default 60)")
-    parser.add_argument("--compare-seed", type=_seed, default=DEFAULT_COMPARE_SEED,
-                        help=f"seed of the fresh comparison's scenarios (default {DEFAULT_COMPARE_SEED})")
-    parser.add_argument("--compare-runs", type=positive_int, default=DEFAULT_COMPARE_RUNS,
-                        help=f"fresh runs per tree in the comparison (default {DEFAULT_COMPARE_RUNS})")
+    parser.add_argument("--compare-seed", type=_seed, default=COMPARE_SEED,
+                        help=f"seed of the fresh comparison's scenarios (default {COMPARE_SEED})")
+    parser.add_argument("--compare-runs", type=positive_int, default=COMPARE_RUNS,
+                        help=f"fresh runs per tree in the comparison (default {COMPARE_RUNS})")
     parser.add_argument("--arch", choices=ARCHES, default="cpu",
                         help="Taichi architecture (default cpu)")
     parser.add_argument("--figure", metavar="FIG", default="tune.png",
@@ -99,29 +105,23 @@ def _outputs(args: argparse.Namespace) -> argparse.Namespace:
     return argparse.Namespace(output=args.figure, no_figure=args.no_figure, json=args.json, csv=args.csv)
 
 
-def _check_usage(args: argparse.Namespace, n_constants: int) -> int:
-    """Bad flag values (UsageError) before any simulation; the population size."""
-    from runtime.config import MAX_ROBOTS
+def _flag(name: str) -> str:
+    """A tuning setting's flag (``btlang.analysis.tune.plan_tuning`` names settings by it)."""
+    return "--" + name.replace("_", "-")
 
-    if args.robots > MAX_ROBOTS:
-        raise UsageError(f"--robots must be 1..{MAX_ROBOTS}, got {args.robots}")
-    if args.seed == args.compare_seed:
-        raise UsageError(f"--seed and --compare-seed must differ (both {args.seed}): the comparison "
-                         "runs on scenarios the tuning never saw")
-    if args.compare_runs < 2:
-        raise UsageError(f"--compare-runs must be at least 2 (Welch's t-test), got {args.compare_runs}")
-    popsize = args.popsize or 4 + int(3 * math.log(n_constants))
-    if popsize < 2:
-        raise UsageError(f"--popsize must be at least 2, got {popsize}")
-    if popsize * args.sims > MAX_LAUNCH:
-        raise UsageError(f"--popsize * --sims ({popsize} * {args.sims}) must be at most {MAX_LAUNCH} "
-                         "simulations per generation")
-    if args.evals < popsize:
-        raise UsageError(f"--evals ({args.evals}) must hold one generation of {popsize} candidates")
+
+def _plan(args: argparse.Namespace, tree: Node) -> TunePlan:
+    """The checked tuning (BtlangError for the tree, UsageError for a flag) and distinct outputs,
+    before any simulation."""
+    plan = plan_tuning(tree, args.robots, nodes=args.nodes, evals=args.evals, sims=args.sims,
+                       popsize=args.popsize, sigma=args.sigma, seed=args.seed,
+                       single_weight=args.single_weight, resample=args.resample,
+                       compare_seed=args.compare_seed, compare_runs=args.compare_runs, source=args.file,
+                       name=_flag)
     outs = [p for p in (args.output, None if args.no_figure else args.figure, args.json, args.csv) if p]
     if len(set(outs)) != len(outs):
         raise UsageError("-o, --figure, --json and --csv must name different files")
-    return popsize
+    return plan
 
 
 def _header(args: argparse.Namespace, constants: list[Any], tuned: list[float], popsize: int,
@@ -177,65 +177,36 @@ def _draw(path: str, history: list[Any], before: np.ndarray, after: np.ndarray) 
 
 def run(args: argparse.Namespace) -> int:
     from btlang.analysis.progress import progress, stoppable
-    from btlang.analysis.tune import (
-        SwarmObjective,
-        batch_fitness,
-        cma_maximise,
-        compare,
-        substitute,
-        tunable_constants,
-    )
     from btlang.cli.outputs import guard_output, write_text_atomic
     from btlang.parser import parse_file, to_text
+    from runtime.config import SimConfig
 
     outputs = _outputs(args)
     guard_output(args.output, [args.file])
     check_outputs(outputs, [args.file])
-    tree = parse_file(args.file).root
-    constants = tunable_constants(tree, args.nodes)
-    if not constants:
-        raise BtlangError(f"{args.file}: the tree has no constants to tune")
-    popsize = _check_usage(args, len(constants))
-
-    from runtime.config import SimConfig
-    from runtime.simulator import Simulator
-
+    plan = _plan(args, parse_file(args.file).root)
     started = time.monotonic()
-    sims: dict[int, Simulator] = {}
-
-    def simulator(robots: int) -> Simulator:
-        if robots not in sims:
-            sims[robots] = Simulator(SimConfig(robots=robots, seconds=args.seconds), popsize * args.sims,
-                                     arch=args.arch, max_trees=popsize)
-        return sims[robots]
-
-    objective = SwarmObjective(simulator, args.robots, args.sims, args.seed, args.single_weight,
-                               resample=args.resample)
-    generations = args.evals // popsize
-    with stoppable(), progress(generations + 1, "tuning") as advance:
-        def score(values: np.ndarray, generation: int) -> np.ndarray:
-            f = objective([substitute(tree, constants, v) for v in values], generation)
-            advance()
-            return f
-
-        result = cma_maximise(score, [c.value for c in constants], [c.scale for c in constants],
-                              [c.bounds for c in constants], evals=args.evals, seed=args.seed,
-                              sigma0=args.sigma, popsize=popsize)
-        tuned_tree = substitute(tree, constants, result.values)
-        tuned = [c.value for c in tunable_constants(tuned_tree, args.nodes)]
-        fresh = batch_fitness(simulator(args.robots), [tree, tuned_tree], args.compare_runs,
-                              args.compare_seed)
-        cmp = compare(fresh[0], fresh[1])
-        single = None
-        if args.single_weight and args.robots != 1:
-            one = batch_fitness(simulator(1), [tree, tuned_tree], args.compare_runs, args.compare_seed)
-            single = compare(one[0], one[1])
+    with stoppable(), progress(plan.generations + 1, "tuning") as advance:
+        tuning = run_tuning(plan, SimConfig(seconds=args.seconds), arch=args.arch, single=True,
+                            on_generation=lambda generation: advance())
         advance()
     wall = time.monotonic() - started
+    write_text_atomic(args.output, _header(args, list(plan.constants), list(tuning.tuned), plan.popsize,
+                                           tuning.comparison) + to_text(tuning.tree) + "\n")
+    print(f"wrote {args.output}")
+    extra = _report(args, tuning, wall)
+    write_outputs(outputs, _rows(args, tuning), ["parameter", "original", "tuned"],
+                  title=_title(args, tuning, wall),
+                  draw=lambda path: _draw(path, tuning.result.history, tuning.before, tuning.after), **extra)
+    print(extra["verdict"])
+    return 0
 
+
+def _rows(args: argparse.Namespace, tuning: Tuning) -> list[Row]:
+    """Table 3's rows: each constant before and after, then each comparison's figures."""
     rows: list[Row] = [{"parameter": f"{c.name} ({c.op} {c.code})", "original": c.value, "tuned": v}
-                       for c, v in zip(constants, tuned, strict=True)]
-    for label, c in ((f"{args.robots} robots", cmp), ("1 robot", single)):
+                       for c, v in zip(tuning.plan.constants, tuning.tuned, strict=True)]
+    for label, c in ((f"{args.robots} robots", tuning.comparison), ("1 robot", tuning.single)):
         if c is None:
             continue
         rows += [
@@ -245,36 +216,40 @@ def run(args: argparse.Namespace) -> int:
             {"parameter": f"Welch t, {label}", "original": None, "tuned": c.t},
             {"parameter": f"Welch p, {label}", "original": None, "tuned": f"{c.p:.3g}"},
         ]
-    write_text_atomic(args.output, _header(args, constants, tuned, popsize, cmp) + to_text(tuned_tree) + "\n")
-    print(f"wrote {args.output}")
-    title = (f"{args.file}: {len(constants)} constants tuned by CMA-ES ({result.evals} evaluations x "
-             f"{args.sims} scenarios, seed {args.seed}, {wall:.0f} s); fresh comparison: "
-             f"{args.compare_runs} runs, seed {args.compare_seed}, {args.robots} robots, {args.seconds:g} s")
-    extra: dict[str, Any] = {
+    return rows
+
+
+def _title(args: argparse.Namespace, tuning: Tuning, wall: float) -> str:
+    return (f"{args.file}: {len(tuning.plan.constants)} constants tuned by CMA-ES ({tuning.result.evals} "
+            f"evaluations x {args.sims} scenarios, seed {args.seed}, {wall:.0f} s); fresh comparison: "
+            f"{args.compare_runs} runs, seed {args.compare_seed}, {args.robots} robots, {args.seconds:g} s")
+
+
+def _report(args: argparse.Namespace, tuning: Tuning, wall: float) -> dict[str, Any]:
+    """What --json holds beside the table."""
+    plan, result = tuning.plan, tuning.result
+    return {
         "file": args.file,
         "output": args.output,
         "constants": [{"name": c.name, "node": c.node, "arg": c.arg, "kind": c.code, "op": c.op,
-                       "original": c.value, "tuned": v} for c, v in zip(constants, tuned, strict=True)],
-        "settings": {"evals": args.evals, "sims": args.sims, "popsize": popsize, "sigma": args.sigma,
+                       "original": c.value, "tuned": v}
+                      for c, v in zip(plan.constants, tuning.tuned, strict=True)],
+        "settings": {"evals": args.evals, "sims": args.sims, "popsize": plan.popsize, "sigma": args.sigma,
                      "seed": args.seed, "single_weight": args.single_weight, "robots": args.robots,
                      "resample": args.resample,
                      "seconds": args.seconds, "compare_seed": args.compare_seed,
                      "compare_runs": args.compare_runs, "arch": args.arch},
-        "comparison": _fields(cmp),
-        "comparison_1_robot": None if single is None else _fields(single),
-        "fitness_before": fresh[0].tolist(),
-        "fitness_after": fresh[1].tolist(),
+        "comparison": _fields(tuning.comparison),
+        "comparison_1_robot": None if tuning.single is None else _fields(tuning.single),
+        "fitness_before": tuning.before.tolist(),
+        "fitness_after": tuning.after.tolist(),
         "history": [_fields(g) for g in result.history],
         "evals": result.evals,
         "stop": result.stop,
-        "simulations": objective.simulations + fresh.size * (2 if single is not None else 1),
+        "simulations": tuning.simulations,
         "wall_seconds": wall,
+        "verdict": verdict(tuning.comparison),
     }
-    extra["verdict"] = verdict(cmp)
-    write_outputs(outputs, rows, ["parameter", "original", "tuned"], title=title,
-                  draw=lambda path: _draw(path, result.history, fresh[0], fresh[1]), **extra)
-    print(extra["verdict"])
-    return 0
 
 
 def verdict(cmp: Comparison, alpha: float = 0.05) -> str:

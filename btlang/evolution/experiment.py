@@ -9,7 +9,8 @@ interrupted ones from their checkpoints (exactly as ``btc evolve --resume``) and
 so a crash or a killed worker costs at most the generation in progress. Runs go one after
 another in this process (engine ``local``) or as Ray tasks (``btlang.evolution.ray_engine``);
 each run is the same computation either way, so an experiment's results do not depend on the
-engine.
+engine. ``btc experiment`` and ``btlang.experiment`` both start or continue a plan here
+(``create_plan``/``continue_plan``, ``read_plan``) and run what is left with ``run_pending``.
 """
 
 from __future__ import annotations
@@ -18,15 +19,20 @@ import json
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from btlang.errors import BtlangError
 from btlang.evolution.config import EAConfig
 from btlang.files import atomic_write
 
+if TYPE_CHECKING:
+    from btlang.evolution.run import GenerationSummary
+
 PLAN = "experiment.json"
 PLAN_FORMAT = 1
 MAX_RUNS = 1000
+RUNS = 20  # the paper's Table 2
+FRESH = 256  # held-out scenarios per candidate in each run's fresh evaluation
 ENGINES = ("local", "ray")
 
 
@@ -37,7 +43,7 @@ class Plan:
 
     runs: int
     config: EAConfig
-    fresh: int = 256
+    fresh: int = FRESH
 
     def __post_init__(self) -> None:
         if type(self.runs) is not int or not 1 <= self.runs <= MAX_RUNS:
@@ -89,6 +95,59 @@ def create_plan(out: Path, plan: Plan) -> None:
     atomic_write(out / PLAN, json.dumps(plan.to_json(), indent=1) + "\n")
 
 
+def continue_plan(out: Path, plan: Plan) -> None:
+    """``out`` made an experiment folder of ``plan`` (``create_plan``), or, when it holds one
+    already, checked to hold the same plan (a BtlangError naming the differences otherwise), so
+    that running it again continues it."""
+    if not (out / PLAN).exists():
+        create_plan(out, plan)
+        return
+    found = read_plan(out)
+    there, here = _settings(found), _settings(plan)
+    changed = [k for k in here if here[k] != there.get(k)]
+    if changed:
+        shown = ", ".join(f"{k} {there.get(k)!r} there, {here[k]!r} asked" for k in changed[:3])
+        raise BtlangError(f"{out}: holds another experiment ({shown}{', ...' if len(changed) > 3 else ''}); "
+                          "continue it with its own settings, or choose another folder")
+
+
+def _settings(plan: Plan) -> dict[str, Any]:
+    """A plan's settings, flat and as its JSON reads back (tuples as lists), for comparing."""
+    data = json.loads(json.dumps(plan.to_json()))
+    return {"runs": data["runs"], "fresh": data["fresh"], **data["config"]}
+
+
+def pending_runs(out: Path, plan: Plan) -> list[int]:
+    """The numbers of the runs of ``plan`` in ``out`` that have not finished, in order."""
+    return [k for k in range(1, plan.runs + 1) if run_state(run_directory(out, k)) != "finished"]
+
+
+def run_pending(out: Path, plan: Plan, runs: list[int], *, engine: str = "local", address: str | None = None,
+                should_stop: Callable[[], bool] | None = None, on_run: Callable[[int], None] | None = None,
+                progress: Callable[[int, GenerationSummary], None] | None = None,
+                tick: Callable[[], None] | None = None) -> bool:
+    """Bring ``runs`` (numbers 1..plan.runs) of the experiment in ``out`` to their end. Engine
+    ``local``: one after another in this process, ``on_run(k)`` before run k starts,
+    ``progress(k, summary)`` after each of its generations, until ``should_stop()`` (then
+    False: the rest stay to continue). Engine ``ray``: as Ray tasks (``ray_engine.run_all``, on
+    the cluster at ``address`` or a local Ray), ``tick()`` about every second."""
+    if engine not in ENGINES:
+        raise BtlangError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
+    if engine == "ray":
+        from btlang.evolution.ray_engine import run_all
+
+        if runs:
+            run_all(plan, out, runs, address, tick or (lambda: None))
+        return True
+    for k in runs:
+        if on_run is not None:
+            on_run(k)
+        step = None if progress is None else (lambda summary, k=k: progress(k, summary))
+        if run_one(plan.run_config(k), run_directory(out, k), plan.fresh, should_stop, step) != "finished":
+            return False
+    return True
+
+
 def read_plan(out: Path) -> Plan:
     path = out / PLAN
     if not path.is_file():
@@ -118,11 +177,12 @@ def run_state(directory: Path) -> str:
     return "begun"
 
 
-def run_one(config: EAConfig, directory: Path, fresh: int,
-            should_stop: Callable[[], bool] | None = None) -> str:
+def run_one(config: EAConfig, directory: Path, fresh: int, should_stop: Callable[[], bool] | None = None,
+            progress: Callable[[GenerationSummary], None] | None = None) -> str:
     """Bring the run in ``directory`` to its end: start it (``config``), or resume it from its
     checkpoint, or leave it when finished; then the fresh evaluation and best.bt, as ``btc
-    evolve`` ends. Returns "finished", or "interrupted" when ``should_stop()`` stopped it."""
+    evolve`` ends. ``progress(summary)`` follows each generation. Returns "finished", or
+    "interrupted" when ``should_stop()`` stopped it."""
     from btlang.evolution.fresh import fresh_evaluate
     from btlang.evolution.results import write_results
     from btlang.evolution.run import Evolution
@@ -149,7 +209,7 @@ def run_one(config: EAConfig, directory: Path, fresh: int,
             raise
     status = "failed"
     try:
-        evo.run(should_stop=should_stop)
+        evo.run(progress=progress, should_stop=should_stop)
         status = "finished" if evo.done else "interrupted"
     finally:
         evo.close()
