@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -68,21 +69,49 @@ def draw_starts(config: SimConfig, n: int, rng: np.random.Generator,
 
 
 def simulate_starts(tree: Node, config: SimConfig, starts: Starts, seed: int,
-                    advance: Callable[[int], None] = lambda n: None) -> np.ndarray:
-    """f_raw of ``tree`` (a full tree, prefix included) from every start, frisbee at (0, 0)."""
+                    advance: Callable[[int], None] = lambda n: None, engine: str = "local",
+                    address: str | None = None) -> np.ndarray:
+    """f_raw of ``tree`` (a full tree, prefix included) from every start, frisbee at (0, 0), in
+    chunks of ``BATCH`` simulations (scenario ids lo..hi-1): here, or with ``engine="ray"`` each
+    chunk a Ray task (``btlang.evolution.ray_engine.map_chunks``), the same numbers either way."""
+    n = len(starts.poses)
+    chunks = [(tree, config, starts.poses[lo:min(lo + BATCH, n)], lo, seed, min(n, BATCH))
+              for lo in range(0, n, BATCH)]
+    if engine == "ray":
+        from btlang.evolution.ray_engine import map_chunks
+
+        parts = map_chunks(simulate_chunk, chunks, address, lambda i: advance(len(chunks[i][2])))
+        return np.concatenate(parts)
+    f = np.empty(n)
+    for chunk in chunks:
+        lo, size = chunk[3], len(chunk[2])
+        f[lo:lo + size] = simulate_chunk(*chunk)
+        advance(size)
+    return f
+
+
+def simulate_chunk(tree: Node, config: SimConfig, poses: np.ndarray, first: int, seed: int,
+                   slots: int) -> np.ndarray:
+    """f_raw of ``tree`` from each of ``poses`` (scenario ids first, first+1, ...), in a simulator
+    of ``slots`` simulations (one per process and configuration, compiled once)."""
+    sim = _simulator(config, slots)
+    k = len(poses)
+    sim.reset(np.arange(first, first + k), seed)
+    sim.load([tree], np.zeros(k, np.int64))
+    sim.set_world(poses, np.zeros((k, 2)))
+    return np.asarray(sim.run(config.ticks).f_raw, dtype=np.float64)
+
+
+_SIMULATORS: dict[tuple[SimConfig, int], Any] = {}
+
+
+def _simulator(config: SimConfig, slots: int) -> Any:
     from runtime.simulator import Simulator
 
-    n = len(starts.poses)
-    sim = Simulator(config, max_sims=min(n, BATCH))
-    f = np.empty(n)
-    for lo in range(0, n, BATCH):
-        hi = min(lo + BATCH, n)
-        sim.reset(np.arange(lo, hi), seed)
-        sim.load([tree], np.zeros(hi - lo, np.int64))
-        sim.set_world(starts.poses[lo:hi], np.zeros((hi - lo, 2)))
-        f[lo:hi] = sim.run(config.ticks).f_raw
-        advance(hi - lo)
-    return f
+    sim = _SIMULATORS.get((config, slots))
+    if sim is None:
+        sim = _SIMULATORS[(config, slots)] = Simulator(config, max_sims=slots)
+    return sim
 
 
 def bin_edges(distance: np.ndarray, bins: int) -> np.ndarray:

@@ -27,6 +27,25 @@ def add_output_arguments(parser: argparse.ArgumentParser, figure: str | None) ->
     parser.add_argument("--csv", metavar="PATH", help="also write the table as CSV")
 
 
+def add_engine_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--engine local|ray`` and ``--address``: where a study's simulations run (the same
+    numbers either way; docs/evolution.md, "Experiments")."""
+    parser.add_argument("--engine", choices=("local", "ray"), default="local",
+                        help="local: in this process (default); ray: in chunks as Ray tasks")
+    parser.add_argument("--address", metavar="ADDR",
+                        help="with --engine ray: join the Ray cluster at ADDR instead of a local Ray")
+
+
+def check_engine(args: argparse.Namespace) -> None:
+    """Bad usage: --address without --engine ray; an --address that does not answer: bad input."""
+    if args.address and args.engine != "ray":
+        raise UsageError("--address needs --engine ray")
+    if args.address:
+        from btlang.evolution.ray_engine import check_address
+
+        check_address(args.address)
+
+
 def check_outputs(args: argparse.Namespace, inputs: Sequence[str | None]) -> None:
     """Refuse bad output paths (bad usage) before any work is done."""
     output = None if getattr(args, "no_figure", True) else getattr(args, "output", None)

@@ -8,7 +8,13 @@ from pathlib import Path
 
 import numpy as np
 
-from btlang.cli.analysis_options import add_output_arguments, check_outputs, write_outputs
+from btlang.cli.analysis_options import (
+    add_engine_arguments,
+    add_output_arguments,
+    check_engine,
+    check_outputs,
+    write_outputs,
+)
 from btlang.cli.arguments import duration, seed
 from btlang.errors import UsageError
 from btlang.parser import parse_file
@@ -30,6 +36,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=seed, default=0, help="random seed of starts and noise (default 0)")
     parser.add_argument("--profile", choices=sorted(PROFILES), default="fast", help="physics profile")
     parser.add_argument("--model", metavar="FILE", help=f"a JSON model file overriding {MODEL_WHAT}")
+    add_engine_arguments(parser)
     add_output_arguments(parser, figure="perturb.png")
 
 
@@ -75,6 +82,7 @@ def run(args: argparse.Namespace) -> int:
     if not all(np.isfinite(args.sigma)) or min(args.sigma) < 0:
         raise UsageError("--sigma values must be finite and at least 0")
     check_outputs(args, [*args.files, args.model])
+    check_engine(args)
     trees = [(Path(f).stem, parse_file(f).root) for f in args.files]
     world = SimConfig(robots=args.robots, seconds=args.seconds, profile=args.profile).with_model(
         load_model(args.model) if args.model else None)
@@ -83,7 +91,8 @@ def run(args: argparse.Namespace) -> int:
     results = []
     with stoppable(), progress(args.sims * len(trees), "simulations") as advance:
         for name, tree in trees:
-            results.append((name, starts.distance, simulate_starts(tree, world, starts, args.seed, advance)))
+            f = simulate_starts(tree, world, starts, args.seed, advance, args.engine, args.address)
+            results.append((name, starts.distance, f))
     rows = [{"tree": name, **r} for name, d, f in results for r in binned(d, f, edges)]
     title = (f"{args.robots} robots, {args.seconds:g} s, {args.sims} starts "
              f"({starts.drawn - args.sims} rejected), seed {args.seed}")

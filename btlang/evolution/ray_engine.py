@@ -1,5 +1,6 @@
-"""Ray for scale-out: the runs of an experiment as Ray tasks (``btc experiment --engine ray``)
-and the simulations of one run on Ray actors (``btc evolve --engine ray``, ``RayEvaluator``).
+"""Ray for scale-out: the runs of an experiment as Ray tasks (``btc experiment --engine ray``),
+the simulations of one run on Ray actors (``btc evolve --engine ray``, ``RayEvaluator``) and a
+study's simulations in chunks (``btc perturb --engine ray``, ``map_chunks``).
 
 With no address Ray starts locally on this machine's cores (and stops again at the end); with
 one it joins a running cluster (``ray start --head`` on one machine, ``ray start --address``
@@ -210,4 +211,41 @@ class RayEvaluator:
         for a in self.actors:
             ray.kill(a)
         self.actors = []
+        ray.shutdown()
+
+
+# --- a study's simulations in chunks (btc perturb --engine ray) ------------------------------
+
+
+def map_chunks(function: Callable[..., Any], chunks: list[tuple], address: str | None,
+               done: Callable[[int], None] = lambda i: None) -> list[Any]:
+    """``[function(*chunk) for chunk in chunks]`` with every call a Ray task of one CPU (a local
+    Ray, or the cluster at ``address``), in order; ``done(i)`` as chunk i comes back. ``function``
+    must be a module-level function (Ray sends it by reference) whose result depends only on its
+    arguments, so that the study's result is the local one whatever ran where."""
+    import ray
+
+    connect(address)
+    try:
+        task = ray.remote(num_cpus=1, max_retries=RETRIES)(function)
+        task = task.options(runtime_env={"env_vars": WORKER_ENV})
+        refs = [task.remote(*chunk) for chunk in chunks]
+        index = {ref: i for i, ref in enumerate(refs)}
+        out: list[Any] = [None] * len(refs)
+        pending = list(refs)
+        try:
+            while pending:
+                ready, pending = ray.wait(pending, num_returns=1, timeout=POLL_S)
+                for ref in ready:
+                    try:
+                        out[index[ref]] = ray.get(ref)
+                    except ray.exceptions.RayError as e:
+                        raise BtlangError(f"a chunk failed on Ray: {_last_line(e)}") from None
+                    done(index[ref])
+        except BaseException:
+            for ref in pending:
+                ray.cancel(ref, force=True)
+            raise
+        return out
+    finally:
         ray.shutdown()
