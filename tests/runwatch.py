@@ -51,3 +51,13 @@ def processes(words: tuple[str, ...]) -> list[int]:
         if any(w in cmd for w in words):
             found.append(int(pid))
     return found
+
+
+def ray_processes() -> set[int]:
+    """Pids of the Ray processes alive now (a local Ray's head, workers and agents)."""
+    return set(processes(RAY_PROCESSES))
+
+
+def wait_until_ray_is_gone(before: set[int], timeout_s: float = 30) -> None:
+    """Wait until no Ray process started since ``before`` (a ``ray_processes()`` snapshot) is left."""
+    wait_for(lambda: not (ray_processes() - before), timeout_s, "the local Ray to stop")

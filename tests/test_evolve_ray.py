@@ -11,7 +11,7 @@ import sys
 import time
 from pathlib import Path
 
-from runwatch import RAY_PROCESSES, generations, processes, recorded, wait_for
+from runwatch import generations, processes, ray_processes, recorded, wait_for, wait_until_ray_is_gone
 
 from btlang.cli.main import main
 
@@ -22,7 +22,7 @@ SETTINGS = ["--islands", "2", "--pop", "16", "--generations", "8", "--seconds", 
 def test_a_run_on_ray_actors_is_the_run_in_one_process_even_when_an_actor_dies(tmp_path, capsys):
     local = tmp_path / "local"
     assert main(["evolve", *SETTINGS, "--out", str(local)]) == 0
-    assert processes(RAY_PROCESSES) == [], "a Ray is already running on this machine"
+    before = ray_processes()
     out = tmp_path / "ray"
     proc = subprocess.Popen([sys.executable, "-m", "btlang.cli.main", "evolve", *SETTINGS, "--out", str(out),
                              "--engine", "ray"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -39,13 +39,14 @@ def test_a_run_on_ray_actors_is_the_run_in_one_process_even_when_an_actor_dies(t
     assert killed_at < 2 * 8
     assert generations(out) == generations(local)
     assert (out / "best.bt").read_text() == (local / "best.bt").read_text()
-    wait_for(lambda: processes(RAY_PROCESSES) == [], 30, "the local Ray to stop")
+    wait_until_ray_is_gone(before)
     # the engine is part of the run: another one is refused on --resume
     assert main(["evolve", "--resume", str(out), "--engine", "local", "--generations", "9"]) == 1
     assert "this run was made with --engine ray; resume it with --engine ray" in capsys.readouterr().err
 
 
 def test_bad_engine_settings_are_refused_before_anything_starts(tmp_path, capsys):
+    before = ray_processes()
     out = tmp_path / "x"
     assert main(["evolve", *SETTINGS, "--out", str(out), "--address", "127.0.0.1:6379"]) == 2
     assert "--address and --actors need --engine ray" in capsys.readouterr().err
@@ -58,5 +59,5 @@ def test_bad_engine_settings_are_refused_before_anything_starts(tmp_path, capsys
     assert main(["evolve", *SETTINGS, "--out", str(out), "--engine", "ray", "--actors", "3"]) == 1
     assert "--actors must be 1..2 (the islands), got 3" in capsys.readouterr().err
     assert time.monotonic() - start < 120
-    wait_for(lambda: processes(RAY_PROCESSES) == [], 30, "the local Ray to stop")
+    wait_until_ray_is_gone(before)
     assert not (Path(out) / "checkpoint.json").exists()

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from runwatch import RAY_PROCESSES, generations, processes, recorded, rows, wait_for
+from runwatch import generations, processes, ray_processes, recorded, rows, wait_for, wait_until_ray_is_gone
 
 from btlang.cli.main import main
 
@@ -93,7 +93,7 @@ def test_an_interrupted_experiment_resumes_to_the_same_results(reference, tmp_pa
 
 
 def test_on_ray_the_results_are_the_same_and_a_killed_worker_costs_no_recorded_work(reference, tmp_path):
-    assert processes(RAY_PROCESSES) == [], "a Ray is already running on this machine"
+    before = ray_processes()
     out = tmp_path / "ray"
     proc = subprocess.Popen([*BTC, "experiment", "--runs", str(RUNS), *SETTINGS, "--out", str(out),
                              "--engine", "ray", "--quiet"],
@@ -101,7 +101,7 @@ def test_on_ray_the_results_are_the_same_and_a_killed_worker_costs_no_recorded_w
     try:
         run = out / "run-01"
         wait_for(lambda: recorded(run) >= 2, 240, "a Ray worker to record run 1's first generation")
-        before = rows(run / "run.sqlite", "SELECT island, generation, recorded FROM generations")
+        rows_before = rows(run / "run.sqlite", "SELECT island, generation, recorded FROM generations")
         workers = processes(("ray::run_task",))
         assert workers, "no Ray worker running a run"
         for pid in workers[:1]:
@@ -114,12 +114,12 @@ def test_on_ray_the_results_are_the_same_and_a_killed_worker_costs_no_recorded_w
     assert killed_at < 2 * 10  # the run was in progress when its worker died
     after = {(i, g): r for i, g, r in rows(run / "run.sqlite",
                                            "SELECT island, generation, recorded FROM generations")}
-    kept = [(i, g) for i, g, r in before if after.get((i, g)) == r]
-    assert len(kept) >= len(before) - 2  # at most the generation in progress was redone (a row per island)
+    kept = [(i, g) for i, g, r in rows_before if after.get((i, g)) == r]
+    assert len(kept) >= len(rows_before) - 2  # at most the generation in progress was redone
     for k in (1, 2):
         assert generations(out / f"run-0{k}") == generations(reference / f"run-0{k}")
     assert table(out) == table(reference)
-    wait_for(lambda: processes(RAY_PROCESSES) == [], 30, "the local Ray to stop")
+    wait_until_ray_is_gone(before)
 
 
 def reference_like(tmp_path: Path) -> Path:

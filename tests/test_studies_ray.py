@@ -7,7 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from runwatch import RAY_PROCESSES, processes, wait_for
+from runwatch import ray_processes, wait_until_ray_is_gone
 
 import btlang.analysis.perturb as perturb
 from btlang.parser import parse_file
@@ -26,8 +26,8 @@ def test_perturbation_chunks_on_ray_and_here_give_the_same_fitness(monkeypatch):
     chunked = perturb.simulate_starts(tree, world, starts, seed=9, advance=seen.append)
     assert seen == [64, 64, 22]
     assert np.array_equal(chunked, whole)
-    assert processes(RAY_PROCESSES) == [], "a Ray is already running on this machine"
+    before = ray_processes()
     on_ray = perturb.simulate_starts(tree, world, starts, seed=9, engine="ray")
     assert np.array_equal(on_ray, whole)
     assert len(set(whole.tolist())) > 50  # the starts differ, and so do many fitnesses
-    wait_for(lambda: processes(RAY_PROCESSES) == [], 30, "the local Ray to stop")
+    wait_until_ray_is_gone(before)
