@@ -8,7 +8,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 from runwatch import generations, processes, ray_processes, recorded, wait_for, wait_until_ray_is_gone
@@ -55,9 +54,8 @@ def test_bad_engine_settings_are_refused_before_anything_starts(tmp_path, capsys
     assert main(["evolve", *SETTINGS, "--out", str(out), "--engine", "ray", "--bind", "tcp://*:5999"]) == 2
     assert "--bind/--peer link runs over ZeroMQ" in capsys.readouterr().err
     assert not out.exists()
-    start = time.monotonic()
-    assert main(["evolve", *SETTINGS, "--out", str(out), "--engine", "ray", "--actors", "3"]) == 1
+    assert main(["evolve", *SETTINGS, "--out", str(out), "--engine", "ray", "--actors", "3"]) == 2
     assert "--actors must be 1..2 (the islands), got 3" in capsys.readouterr().err
-    assert time.monotonic() - start < 120
+    assert not out.exists()  # refused before Ray starts or a folder is made
     wait_until_ray_is_gone(before)
     assert not (Path(out) / "checkpoint.json").exists()

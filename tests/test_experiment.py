@@ -157,3 +157,31 @@ def test_bad_input_is_one_line_and_makes_nothing(tmp_path, capsys):
     assert "damaged experiment plan: no 'config'" in capsys.readouterr().err
     assert main(["experiment", "--resume", str(reference_like(tmp_path)), "--pop", "8"]) == 2
     assert "--resume keeps the run's settings; cannot change --pop" in capsys.readouterr().err
+
+
+def test_a_run_without_its_checkpoint_is_refused_not_redone(reference, tmp_path, capsys):
+    out = tmp_path / "copy"
+    import shutil
+
+    shutil.copytree(reference, out)
+    (out / "run-02" / "checkpoint.json").unlink()
+    (out / "run-02" / "best.bt").unlink()
+    kept = generations(out / "run-02")
+    assert main(["experiment", "--resume", str(out), "--quiet"]) == 1
+    assert "its store holds generations but there is no checkpoint to resume from" in capsys.readouterr().err
+    assert generations(out / "run-02") == kept  # nothing deleted
+
+
+def test_outputs_never_replace_the_plan_and_a_damaged_plan_is_one_line(reference, tmp_path, capsys):
+    for flag in ("--csv", "--json"):
+        assert main(["experiment", "--resume", str(reference), flag, str(reference / "experiment.json")]) == 2
+        assert "is an input of this command; refusing to write over it" in capsys.readouterr().err
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "experiment.json").write_text('{"format": 1, "runs": 2, "fresh": 8, "config": [1, 2]}')
+    assert main(["experiment", "--resume", str(bad)]) == 1
+    err = capsys.readouterr().err
+    assert "damaged experiment plan" in err and "internal error" not in err
+    huge = tmp_path / "huge"
+    assert main(["experiment", "--runs", "1", "--generations", str(10**12), "--out", str(huge)]) == 2
+    assert "generations must be 0..1000000" in capsys.readouterr().err

@@ -37,7 +37,7 @@ def sim_log(tmp_path_factory) -> Path:
 def page_data(html: str) -> dict:
     m = re.search(r'<script type="application/json" id="replay-data">(.*?)</script>', html, re.S)
     assert m, "the page holds no replay data"
-    return json.loads(m.group(1).replace("<\\/", "</"))
+    return json.loads(m.group(1))
 
 
 def decoded(data: dict, name: str, dtype: str, shape: tuple[int, ...]) -> np.ndarray:
@@ -85,6 +85,14 @@ def test_the_page_is_self_contained_and_a_hostile_meta_cannot_inject_markup(sim_
     assert "default-src 'none'" in html  # the browser refuses any fetch the page might attempt
     data = page_data(html)
     assert data["dt"] == 0.1 and data["robot_tree"] == [-1] * 9 and data["trees"] == []
+
+
+def test_names_that_look_like_markup_stay_data(sim_log, tmp_path):
+    odd = tmp_path / "a<!--<script>&.npz"
+    odd.write_bytes(sim_log.read_bytes())
+    html = write_page([str(odd)], tmp_path / "r.html")
+    assert html.count("<script") == 2 and html.count("</script>") == 2 and "<!--<script>" not in html
+    assert page_data(html)["source"] == str(odd)
 
 
 def test_a_tree_given_for_a_log_must_fit_it(sim_log, tmp_path, capsys):

@@ -94,9 +94,13 @@ def _positive(meta: dict[str, Any], key: str, default: float) -> float:
     """``meta[key]`` when it is a positive finite number (a log's meta is not trusted), else
     ``default``."""
     v = meta.get(key)
-    if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0:
-        return float(v)
-    return default
+    if not isinstance(v, (int, float)) or isinstance(v, bool):
+        return default
+    try:
+        f = float(v)
+    except OverflowError:  # an integer of hundreds of digits
+        return default
+    return f if math.isfinite(f) and f > 0 else default
 
 
 def behaviour_names(tree: Node) -> dict[int, str]:
@@ -150,15 +154,17 @@ def build_page(replay: Replay) -> str:
     """The whole page as one string (the data embedded in the template)."""
     template = TEMPLATE.read_text(encoding="utf-8")
     data = json.dumps(page_data(replay), separators=(",", ":"), allow_nan=False)
-    # inside <script type="application/json">, "</" would end the element early
-    return template.replace(DATA_MARK, data.replace("</", "<\\/"), 1)
+    # inside <script type="application/json"> no text may open or close markup ("</script>",
+    # "<!--"): every <, > and & is written as its JSON escape, which JSON.parse reads back
+    safe = data.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
+    return template.replace(DATA_MARK, safe, 1)
 
 
 def _describe(log: TrajectoryLog) -> str:
     dt = _positive(log.meta, "dt", 0.1)
     text = f"{log.robots} robots, {log.ticks} ticks ({log.ticks * dt:g} s)"
     sum_dx = log.meta.get("sum_dx")
-    if isinstance(sum_dx, (int, float)) and math.isfinite(sum_dx):
+    if isinstance(sum_dx, float) and math.isfinite(sum_dx):
         text += f", sum dx = {sum_dx:.3f} m"
     return text
 
@@ -171,6 +177,8 @@ def of_log(path: str, tree_file: str | None = None) -> Replay:
     from runtime.trajlog import TrajectoryLog
 
     log = TrajectoryLog.load(path)
+    if log.robots == 0:
+        raise BtlangError(f"{path}: a log of 0 robots has nothing to replay")
     robots = range(log.robots)
     tree: Node | None = None
     if tree_file is not None:
@@ -191,14 +199,21 @@ def of_log(path: str, tree_file: str | None = None) -> Replay:
 def of_run(run: str, segment: int | None = None) -> Replay:
     """The replay of a run's real-swarm segment ``segment`` (default: the last one whose log the
     run kept, ``logs/segment_NN.npz``), each robot with the evolved tree it ran (prefix added)."""
-    from btlang.analysis.segments import run_segments
+    from btlang.analysis.segments import SegmentRecord
     from btlang.ast import with_prefix
-    from btlang.evolution.store import LOGS_DIR
+    from btlang.evolution.store import LOGS_DIR, RunStore
     from btlang.parser import parse
     from runtime.trajlog import TrajectoryLog
 
     directory = Path(run)
-    segments = run_segments(directory)
+    store = RunStore.open(directory)  # only the segment rows: the other segments' logs are not read
+    try:
+        rows = store.segments()
+    finally:
+        store.close(status=None)
+    segments = [SegmentRecord(run, int(r["segment"]), float(r["t_start"]), float(r["t_end"]),
+                              None if r["f_real"] is None else float(r["f_real"]),
+                              tuple(str(t) for t in r["trees"]), ()) for r in rows]
     kept = [s for s in segments if (directory / LOGS_DIR / f"segment_{s.segment:02d}.npz").is_file()]
     if segment is None:
         if not kept:

@@ -125,11 +125,24 @@ def _check_simulation(config: EAConfig) -> None:
     config.reality()
 
 
-def engine_settings(args: argparse.Namespace, saved: dict | None) -> dict | None:
+def _checked_engine(saved: object) -> dict | None:
+    """A run store's saved engine entry, validated (a damaged one is bad input)."""
+    if saved is None:
+        return None
+    if not (isinstance(saved, dict) and saved.get("name") == "ray"
+            and (saved.get("address") is None or isinstance(saved.get("address"), str))
+            and (saved.get("actors") is None or (type(saved.get("actors")) is int and saved["actors"] >= 1))):
+        raise BtlangError(f"the run store's engine settings are damaged: {str(saved)[:80]}")
+    return dict(saved)
+
+
+def engine_settings(args: argparse.Namespace, saved: object, resuming: bool = False,
+                    islands: int | None = None) -> dict | None:
     """The Ray settings of a run (``{"name": "ray", "address", "actors"}``), or None for the local
     engine: from the flags, or on --resume the saved ones (a different --engine is refused)."""
-    saved_name = (saved or {}).get("name", "local")
-    if args.engine is not None and saved is not None and args.engine != saved_name:
+    saved = _checked_engine(saved)
+    saved_name = "local" if saved is None else "ray"
+    if args.engine is not None and resuming and args.engine != saved_name:
         raise BtlangError(f"this run was made with --engine {saved_name}; resume it with --engine "
                           f"{saved_name} (or without --engine)")
     name = args.engine or saved_name
@@ -139,8 +152,9 @@ def engine_settings(args: argparse.Namespace, saved: dict | None) -> dict | None
         return None
     if args.bind or args.peers:
         raise UsageError("--engine ray runs a run's islands together; --bind/--peer link runs over ZeroMQ")
-    if args.actors is not None and args.actors < 1:
-        raise UsageError("--actors must be at least 1")
+    if args.actors is not None and not 1 <= args.actors <= (islands or args.actors):
+        raise UsageError(f"--actors must be 1..{islands} (the islands), got {args.actors}" if islands
+                         else "--actors must be at least 1")
     settings = dict(saved or {"name": "ray", "address": None, "actors": None})
     if args.address is not None:
         settings["address"] = args.address
@@ -284,7 +298,8 @@ def run(args: argparse.Namespace) -> int:
         link = None
         evaluate = None
         try:
-            engine = engine_settings(args, store.config.get("engine"))
+            engine = engine_settings(args, store.config.get("engine"), resuming=True,
+                                     islands=EAConfig.from_dict(store.config).islands)
             link = _open_link(network)  # before the simulator compiles: broadcasts queue meanwhile
             if engine is not None:
                 evaluate = _evaluator(EAConfig.from_dict(store.config), engine)
@@ -302,7 +317,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         config = _config(args)
         network = network_settings(args, None)
-        engine = engine_settings(args, None)
+        engine = engine_settings(args, None, islands=config.islands)
         _check_simulation(config)
         out = Path(args.out) if args.out else Path("runs") / datetime.now().strftime("evolve-%Y%m%d-%H%M%S")
         if (out / CHECKPOINT).exists() or ((out / "run.sqlite").exists() and not _never_began(out)):

@@ -101,7 +101,7 @@ def _outputs(args: argparse.Namespace, out: Path) -> None:
     figure_format(args.output)
     paths = [p for p in (args.output, args.json, args.csv) if p]
     for path in paths:
-        guard_output(path)
+        guard_output(path, [str(out / "experiment.json")])
         folder = Path(path).resolve().parent
         if not folder.is_dir() and folder != out.resolve():  # the experiment folder is made first
             raise UsageError(f"{path}: its folder {folder} does not exist")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import os
+from pathlib import Path
 
 from btlang.analysis.progress import stoppable
 from btlang.cli.outputs import guard_output, write_text_atomic
@@ -39,6 +40,11 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError("--tree is for a LOG; a run names each robot's tree itself")
         directory = run_directory(args.source)
         guard_output(args.output, [args.source])
+        target = Path(os.path.abspath(args.output)).parent
+        for inside in (directory / "analysis", directory / "logs"):  # what the run's readers read
+            if target == Path(os.path.abspath(inside)):
+                raise UsageError(f"{args.output}: is in the run's {inside.name}/ folder; refusing to "
+                                 "write there")
         check_writable(args.output)
         replay = of_run(str(directory), args.segment)
     else:

@@ -51,6 +51,10 @@ EA_PRESETS: dict[str, dict] = {
 }
 
 
+MAX_GENERATIONS = 1_000_000  # bounds that keep a typo (or a hostile file) from exhausting memory
+MAX_MINUTES = 1e6
+
+
 @dataclass(frozen=True)
 class EAConfig:
     """Every setting of an evolution run (docs/evolution.md), frozen. Start from a preset:
@@ -142,8 +146,10 @@ class EAConfig:
             (0 <= self.seed < 2**32, "seed must be in 0..2**32-1"),
             (math.isfinite(self.seconds) and self.seconds >= 0.1,
              "seconds must be a finite number, at least one control step (0.1 s)"),
-            (self.generations is None or self.generations >= 0, "generations must be >= 0"),
-            (math.isfinite(self.minutes) and self.minutes > 0, "minutes must be a positive, finite number"),
+            (self.generations is None or 0 <= self.generations <= MAX_GENERATIONS,
+             f"generations must be 0..{MAX_GENERATIONS}"),
+            (math.isfinite(self.minutes) and 0 < self.minutes <= MAX_MINUTES,
+             f"minutes must be a positive number, at most {MAX_MINUTES:g}"),
             (math.isfinite(self.seconds_per_generation) and self.seconds_per_generation > 0,
              "seconds_per_generation must be a positive, finite number"),
             (math.isfinite(self.swap_every) and self.swap_every > 0,

@@ -72,7 +72,7 @@ class Plan:
             return Plan(data["runs"], EAConfig.from_dict(data["config"]), data["fresh"])
         except KeyError as e:
             raise BtlangError(f"{where}: damaged experiment plan: no {e.args[0]!r}") from None
-        except (TypeError, ValueError) as e:
+        except (TypeError, ValueError, AttributeError) as e:
             raise BtlangError(f"{where}: damaged experiment plan: {e}") from None
         except BtlangError as e:
             raise BtlangError(f"{where}: damaged experiment plan: {e}") from None
@@ -154,8 +154,8 @@ def read_plan(out: Path) -> Plan:
         raise BtlangError(f"{out}: not an experiment folder (no {PLAN})")
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as e:
-        raise BtlangError(f"{path}: unreadable experiment plan: {e}") from None
+    except (OSError, ValueError, RecursionError) as e:
+        raise BtlangError(f"{path}: unreadable experiment plan: {type(e).__name__}: {e}") from None
     return Plan.from_json(data, str(path))
 
 
@@ -177,6 +177,20 @@ def run_state(directory: Path) -> str:
     return "begun"
 
 
+def _never_began(directory: Path) -> bool:
+    """A store that recorded no generation (its start failed before the first checkpoint)."""
+    from btlang.evolution.store import RunStore
+
+    try:
+        store = RunStore.open(directory)
+    except BtlangError:
+        return False
+    try:
+        return not store.generations()
+    finally:
+        store.close(None)
+
+
 def run_one(config: EAConfig, directory: Path, fresh: int, should_stop: Callable[[], bool] | None = None,
             progress: Callable[[GenerationSummary], None] | None = None) -> str:
     """Bring the run in ``directory`` to its end: start it (``config``), or resume it from its
@@ -192,8 +206,12 @@ def run_one(config: EAConfig, directory: Path, fresh: int, should_stop: Callable
     if state == "finished":
         return "finished"
     if state == "new":
-        for name in (DB_NAME, DB_NAME + "-wal", DB_NAME + "-shm"):  # a start that never checkpointed
-            (directory / name).unlink(missing_ok=True)
+        if (directory / DB_NAME).exists():  # a start that never checkpointed, or a damaged run
+            if not _never_began(directory):
+                raise BtlangError(f"{directory}: its store holds generations but there is no checkpoint to "
+                                  "resume from; move the run away to redo it (nothing was changed)")
+            for name in (DB_NAME, DB_NAME + "-wal", DB_NAME + "-shm"):
+                (directory / name).unlink(missing_ok=True)
         store = RunStore.create(directory, config.to_dict())
         try:
             evo = Evolution.new(config, out_dir=directory, store=store)

@@ -16,6 +16,7 @@ up to ``RETRIES`` times: the run resumes from its last checkpoint, so what was r
 from __future__ import annotations
 
 import os
+import signal
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -74,7 +75,7 @@ def connect(address: str | None) -> int:
         if address:
             ray.init(address=address, **kwargs)
         else:
-            ray.init(num_cpus=os.cpu_count() or 1, **kwargs)
+            ray.init(address="local", num_cpus=os.cpu_count() or 1, **kwargs)  # never a cluster found here
     except (ConnectionError, RuntimeError, ValueError, TimeoutError, OSError) as e:
         where = f"the Ray cluster at {address}" if address else "a local Ray"
         raise BtlangError(f"cannot start or reach {where}: {_first_line(e)}") from None
@@ -82,6 +83,8 @@ def connect(address: str | None) -> int:
     if cpus < 1:
         ray.shutdown()
         raise BtlangError(f"the Ray cluster at {address or 'localhost'} offers no CPU to run on")
+    # Ray installs its own SIGTERM handler (a crash dump); SIGTERM stops btlang's work as Ctrl-C does
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
     return cpus
 
 
