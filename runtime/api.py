@@ -10,6 +10,7 @@ trees must already carry the ``(sel avoiding ...)`` prefix (``btlang.ast.with_pr
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 
@@ -33,12 +34,17 @@ def slots_for(sims: int) -> int:
     return slots
 
 
-def _simulator(config: SimConfig, sims: int, backend: str, arch: str, count_ticks: bool = False) -> Simulator:
-    key = (config, slots_for(sims), backend, arch, count_ticks)
+def _simulator(config: SimConfig, sims: int, backend: str, arch: str, count_ticks: bool = False,
+               robot_slots: int | None = None) -> Simulator:
+    """The simulator for ``config`` (or, with ``robot_slots``, the one for every swarm size up to it:
+    ``config`` with ``robot_slots`` robots, each batch's size given at its reset)."""
+    world = config if robot_slots is None else replace(config, robots=robot_slots)
+    key = (world, slots_for(sims), backend, arch, count_ticks, robot_slots)
     sim = _SIMS.get(key)
     if sim is None:
         sim = _SIMS[key] = Simulator(
-            config, max_sims=slots_for(sims), backend=backend, arch=arch, count_ticks=count_ticks
+            world, max_sims=slots_for(sims), backend=backend, arch=arch, count_ticks=count_ticks,
+            robot_slots=robot_slots,
         )
     return sim
 
@@ -51,14 +57,18 @@ def simulate(
     seed: int = 0,
     backend: str = "bytecode",
     arch: str = "cpu",
+    robot_slots: int | None = None,
 ) -> EvalResult:
-    """Run ``tree`` on every robot in ``sims`` scenarios (ids 0..sims-1) of ``config``'s world."""
+    """Run ``tree`` on every robot in ``sims`` scenarios (ids 0..sims-1) of ``config``'s world.
+
+    ``robot_slots`` (at least ``config.robots``): run it in the module built for every swarm size up
+    to that many robots, which calls for other sizes share (``btc scale``); the same results."""
     batch = min(sims, MAX_BATCH)
-    sim = _simulator(config, batch, backend, arch)
+    sim = _simulator(config, batch, backend, arch, robot_slots=robot_slots)
     parts = []
     for first in range(0, sims, batch):
         ids = np.arange(first, min(first + batch, sims))
-        parts.append(sim.evaluate([tree], np.zeros(len(ids), np.int64), ids, seed))
+        parts.append(sim.evaluate([tree], np.zeros(len(ids), np.int64), ids, seed, robots=config.robots))
     if len(parts) == 1:
         return parts[0]
     return EvalResult(np.concatenate([p.sum_dx for p in parts]), np.concatenate([p.f_raw for p in parts]),

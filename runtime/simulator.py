@@ -14,11 +14,16 @@ given trees; compiled per set of trees, for champions and cross-checks).
 Two ``Simulator`` objects with equal configuration share one module and its
 fields; each ``evaluate``/``reset`` claims them, and ``run`` refuses to continue
 state that another simulator has since overwritten.
+
+The swarm size is compiled in (``config.robots``), unless ``robot_slots`` is given: then the
+fields hold that many robots per simulation and each simulation's own size (1..robot_slots,
+``reset(..., robots=)``) is a run-time value, so every size shares one compiled module (``btc
+scale``). A simulation's result is the same either way, and whatever else shares its batch.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -48,12 +53,15 @@ class EvalResult:
 
 
 def _get_module(
-    config: SimConfig, max_sims: int, max_trees: int, count_ticks: bool, controller: str
+    config: SimConfig, max_sims: int, max_trees: int, count_ticks: bool, controller: str,
+    robots_vary: bool = False, arch: str = "cpu",
 ) -> object:
-    key = (config.compile_key(), max_sims, max_trees, count_ticks, controller)
+    unroll = arch != "cpu"  # GPU drivers' loop budgets want the spot search unrolled; the CPU compiles faster
+    key = (config.compile_key(), max_sims, max_trees, count_ticks, controller, robots_vary, unroll)
     mod = _MODULES.get(key)
     if mod is None:
-        mod = module.load_generated(world_source(config, max_sims, max_trees, controller, count_ticks))
+        mod = module.load_generated(world_source(config, max_sims, max_trees, controller, count_ticks,
+                                                 robots_vary=robots_vary, unroll_spots=unroll))
         mod.init_tables()  # type: ignore[attr-defined]
         _MODULES[key] = mod
     return mod
@@ -68,28 +76,37 @@ class Simulator:
         arch: str = "cpu",
         max_trees: int | None = None,
         count_ticks: bool = False,
+        robot_slots: int | None = None,
     ):
         if backend not in BACKENDS:
             raise BtlangError(f"unknown backend {backend!r} (choose from {', '.join(BACKENDS)})")
         if max_sims < 1:
             raise BtlangError("max_sims must be at least 1")
+        if robot_slots is not None and not config.robots <= robot_slots <= config.limits.max_robots:
+            raise BtlangError(f"robot_slots must be {config.robots}..{config.limits.max_robots} "
+                              f"(the swarm size up to the limit), got {robot_slots}")
         ensure_init(arch)
         self.arch = arch
         self.config = config
+        self.robots_vary = robot_slots is not None  # each simulation's swarm size set at reset
+        self.robot_slots = config.robots if robot_slots is None else robot_slots  # the fields' robot axis
+        # the world the module is built for: config itself, or its world with robot_slots robots
+        self._module_config = replace(config, robots=self.robot_slots) if self.robots_vary else config
+        self._sized: dict[int, SimConfig] = {config.robots: config}  # the world per swarm size
         self.max_sims = max_sims
         self.max_trees = max_trees or max_sims
         self.backend = backend
         self.count_ticks = count_ticks
         self.mod: Any = None  # the generated Taichi module (fields and kernels)
         if backend == "bytecode":
-            self.mod = _get_module(
-                config, max_sims, self.max_trees, count_ticks, bytecode.interpreter_source()
-            )
+            self.mod = _get_module(self._module_config, max_sims, self.max_trees, count_ticks,
+                                   bytecode.interpreter_source(), self.robots_vary, arch)
         self.n_sims = 0
         self.seed = 0
         self.tick = 0
         self._launches = 0  # simulate launches since the reset (each adds CANARY to `finished`)
         self._robot_trees = np.zeros((0, 0), np.int64)
+        self._robots = np.zeros(0, np.int64)  # swarm size per simulation
         self._trees: list[Node] = []
         self._tree_nodes = 1  # the largest loaded tree's node count (sizes GPU launches)
 
@@ -104,26 +121,51 @@ class Simulator:
                 "ran since); call reset() and load() again"
             )
 
-    def reset(self, scenarios: np.ndarray, seed: int) -> None:
-        """Start fresh scenarios: keyed-random robot poses, frisbee at the centre, controllers cleared."""
+    def reset(self, scenarios: np.ndarray, seed: int, robots: int | np.ndarray | None = None) -> None:
+        """Start fresh scenarios: keyed-random robot poses, frisbee at the centre, controllers cleared.
+
+        ``robots``: the swarm size of every simulation, or one per simulation (default
+        ``config.robots``); other sizes than that need a simulator built with ``robot_slots``."""
         scen = np.asarray(scenarios).astype(np.uint32).reshape(-1)
         if not 1 <= len(scen) <= self.max_sims:
             raise BtlangError(f"{len(scen)} simulations; this simulator holds 1..{self.max_sims}")
+        counts = np.asarray(self.config.robots if robots is None else robots, np.int64)
+        if counts.ndim > 1 or (counts.ndim == 1 and counts.shape != scen.shape):
+            raise BtlangError(f"robots must be one swarm size or one per simulation ({len(scen)})")
+        counts = np.broadcast_to(counts, scen.shape).copy()
+        if not self.robots_vary and (counts != self.config.robots).any():
+            raise BtlangError(f"this simulator is built for {self.config.robots} robots; "
+                              "give it robot_slots to run other swarm sizes")
+        if counts.min() < 1 or counts.max() > self.robot_slots:
+            raise BtlangError(f"swarm sizes must be 1..{self.robot_slots} for this simulator")
         self.n_sims = len(scen)
         self.seed = int(seed) & 0xFFFFFFFF
         self.tick = 0
         self._launches = 0
         self._scen = scen
-        self._robot_trees = np.zeros((self.n_sims, self.config.robots), np.int64)  # tree hash per robot
+        self._robots = counts
+        self._robot_trees = np.zeros((self.n_sims, self.robot_slots), np.int64)  # tree hash per robot
         if self.mod is not None:
             self._upload_world()
 
+    def _world(self, robots: int) -> SimConfig:
+        """``config`` with ``robots`` robots (the world of the simulations of that size)."""
+        if robots not in self._sized:
+            self._sized[robots] = replace(self.config, robots=robots)
+        return self._sized[robots]
+
     def _upload_world(self) -> None:
         mod = self.mod
-        s, r = self.max_sims, self.config.robots
+        s, r = self.max_sims, self.robot_slots
         poses = np.zeros((s, r, 3), np.float32)
-        poses[: self.n_sims] = initial_poses(self.config, self._scen, self.seed)
+        for n in np.unique(self._robots):  # each simulation's poses depend on its own scenario only
+            idx = np.nonzero(self._robots == n)[0]
+            poses[idx, :n] = initial_poses(self._world(int(n)), self._scen[idx], self.seed)
         mod.pose.from_numpy(poses)
+        if self.robots_vary:
+            counts = np.zeros(s, np.int32)
+            counts[: self.n_sims] = self._robots
+            mod.robots.from_numpy(counts)
         mod.disc.from_numpy(np.zeros((s, 2), np.float32))
         scen = np.zeros(s, np.uint32)
         scen[: self.n_sims] = self._scen
@@ -133,10 +175,11 @@ class Simulator:
         self._claim()
 
     def set_world(self, poses: np.ndarray, frisbee: np.ndarray) -> None:
-        """Overwrite the poses [n_sims, R, 3] and frisbee centres [n_sims, 2] (tests, experiments)."""
+        """Overwrite the poses [n_sims, robot_slots, 3] and frisbee centres [n_sims, 2] (tests,
+        experiments)."""
         self._check_owner()
         full = self.mod.pose.to_numpy()
-        full[: self.n_sims] = np.asarray(poses, np.float32).reshape(self.n_sims, self.config.robots, 3)
+        full[: self.n_sims] = np.asarray(poses, np.float32).reshape(self.n_sims, self.robot_slots, 3)
         self.mod.pose.from_numpy(full)
         disc = self.mod.disc.to_numpy()
         disc[: self.n_sims] = np.asarray(frisbee, np.float32).reshape(self.n_sims, 2)
@@ -151,25 +194,26 @@ class Simulator:
             raise BtlangError(f"{len(trees)} trees; this simulator holds 1..{self.max_trees}")
         tos = np.asarray(tree_of_sim, dtype=np.int64)
         if tos.ndim == 1:
-            tos = np.repeat(tos[:, None], self.config.robots, axis=1)
-        if tos.shape != (self.n_sims, self.config.robots):
+            tos = np.repeat(tos[:, None], self.robot_slots, axis=1)
+        if tos.shape != (self.n_sims, self.robot_slots):
             raise BtlangError(
                 f"tree_of_sim must have shape [{self.n_sims}] or "
-                f"[{self.n_sims}, {self.config.robots}], got {list(tos.shape)}"
+                f"[{self.n_sims}, {self.robot_slots}], got {list(tos.shape)}"
             )
         if tos.min() < 0 or tos.max() >= len(trees):
             raise BtlangError("tree_of_sim names a tree index out of range")
         if self.backend == "specialised":
             distinct = list(dict.fromkeys(trees))
             ctrl = specialised.controller_source(distinct)
-            mod = _get_module(self.config, self.max_sims, len(distinct), self.count_ticks, ctrl)
+            mod = _get_module(self._module_config, self.max_sims, len(distinct), self.count_ticks, ctrl,
+                              self.robots_vary, self.arch)
             remap = np.array([distinct.index(t) for t in trees])
             if mod is not self.mod:  # a new module starts from the scenarios' initial world
                 self.mod = mod
                 self.tick = 0
                 self._launches = 0
                 self._upload_world()
-                self._robot_trees = np.zeros((self.n_sims, self.config.robots), np.int64)
+                self._robot_trees = np.zeros((self.n_sims, self.robot_slots), np.int64)
             tos_dev = remap[tos]
         else:
             tos_dev = tos
@@ -179,10 +223,10 @@ class Simulator:
             self._upload_code(code)
         self._check_owner()
         ids = np.array([hash(t) for t in trees], np.int64)[tos]  # equal trees, equal hash (Node caches it)
-        changed = np.zeros((self.max_sims, self.config.robots), np.int32)
+        changed = np.zeros((self.max_sims, self.robot_slots), np.int32)
         changed[: self.n_sims] = ids != self._robot_trees
         self._robot_trees = ids
-        full = np.zeros((self.max_sims, self.config.robots), np.int32)
+        full = np.zeros((self.max_sims, self.robot_slots), np.int32)
         full[: self.n_sims] = tos_dev
         self.mod.tree_of.from_numpy(full)
         self.mod.clear_controllers(self.n_sims, changed)
@@ -253,7 +297,7 @@ class Simulator:
 
     def _run_logged(self, ticks: int, k: int) -> TrajectoryLog:
         mod = self.mod
-        r = self.config.robots
+        r = int(self._robots[k])
         poses = np.zeros((ticks + 1, r, 3), np.float32)
         frisbee = np.zeros((ticks + 1, 2), np.float32)
         sens = np.zeros((ticks, r, 4, 2), np.float32)
@@ -263,18 +307,18 @@ class Simulator:
         status = np.zeros((ticks, r), np.int8)
         acting = np.zeros((ticks, r), np.int16)
         relocated = np.zeros(ticks, bool)
-        poses[0] = mod.pose.to_numpy()[k]
+        poses[0] = mod.pose.to_numpy()[k, :r]
         frisbee[0] = mod.disc.to_numpy()[k]
         for t in range(ticks):
             self._advance(1)
-            poses[t + 1] = mod.pose.to_numpy()[k]
+            poses[t + 1] = mod.pose.to_numpy()[k, :r]
             frisbee[t + 1] = mod.disc.to_numpy()[k]
-            sens[t] = mod.sens.to_numpy()[k]
-            prox[t] = mod.prox.to_numpy()[k]
-            blue[t] = mod.blue.to_numpy()[k]
-            wheels[t] = mod.wheels.to_numpy()[k]
-            status[t] = mod.status.to_numpy()[k]
-            acting[t] = mod.acting.to_numpy()[k]
+            sens[t] = mod.sens.to_numpy()[k, :r]
+            prox[t] = mod.prox.to_numpy()[k, :r]
+            blue[t] = mod.blue.to_numpy()[k, :r]
+            wheels[t] = mod.wheels.to_numpy()[k, :r]
+            status[t] = mod.status.to_numpy()[k, :r]
+            acting[t] = mod.acting.to_numpy()[k, :r]
             relocated[t] = mod.relocated.to_numpy()[k] > 0
         self._check_advanced()
         bits = np.stack([(blue & 1) != 0, (blue & 2) != 0, (blue & 4) != 0], axis=-1)
@@ -306,10 +350,12 @@ class Simulator:
         )
 
     def evaluate(
-        self, trees: list[Node], tree_of_sim: np.ndarray, scenarios: np.ndarray, seed: int
+        self, trees: list[Node], tree_of_sim: np.ndarray, scenarios: np.ndarray, seed: int,
+        robots: int | np.ndarray | None = None,
     ) -> EvalResult:
-        """Fresh scenarios, these trees, ``config.seconds`` of simulated time."""
-        self.reset(scenarios, seed)
+        """Fresh scenarios (of ``robots`` robots, as ``reset``), these trees, ``config.seconds`` of
+        simulated time."""
+        self.reset(scenarios, seed, robots)
         self.load(trees, tree_of_sim)
         res = self.run(self.config.ticks)
         assert isinstance(res, EvalResult)

@@ -50,9 +50,12 @@ def relocation_spots(step: float = 0.04, reach: float = 0.6) -> tuple[tuple[floa
     return tuple((round(x, 6), round(y, 6)) for x, y in pts)
 
 
-def constants(config: SimConfig, max_sims: int, max_trees: int,
-              count_ticks: bool = False) -> dict[str, object]:
-    """The CONSTANTS block's values for a ``runtime.config.SimConfig``."""
+def constants(config: SimConfig, max_sims: int, max_trees: int, count_ticks: bool = False,
+              robots_vary: bool = False, unroll_spots: bool = True) -> dict[str, object]:
+    """The CONSTANTS block's values for a ``runtime.config.SimConfig``; with ``robots_vary``
+    ``config.robots`` is the number of robot slots, each simulation's count set at run time;
+    ``unroll_spots`` unrolls the frisbee's spot search over robots (for GPU loop budgets; the CPU
+    compiles faster without)."""
     rob, arena, phys, ctl, lim = config.robot, config.arena, config.physics, config.controller, config.limits
     cos_sin = [fm.cos_sin_deg(a) for a in rob.ir_angles]
     third = math.radians(rob.camera_fov) / 3
@@ -60,6 +63,8 @@ def constants(config: SimConfig, max_sims: int, max_trees: int,
     return {
         "MAX_SIMS": max_sims,
         "N_ROBOTS": config.robots,
+        "ROBOTS_VARY": int(robots_vary),
+        "UNROLL_SPOTS": int(unroll_spots),
         "MAX_TREES": max_trees,
         "MAX_NODES": lim.max_nodes,
         "MAX_MEM": lim.max_memory_nodes,
@@ -114,7 +119,9 @@ def constants(config: SimConfig, max_sims: int, max_trees: int,
 
 
 def world_source(config: SimConfig, max_sims: int, max_trees: int, controller: str,
-                 count_ticks: bool = False, header: str = "") -> str:
-    """The source of one simulator module: the world template for ``config`` and ``controller``."""
-    consts = constants(config, max_sims, max_trees, count_ticks)
+                 count_ticks: bool = False, header: str = "", robots_vary: bool = False,
+                 unroll_spots: bool = True) -> str:
+    """The source of one simulator module: the world template for ``config`` and ``controller``
+    (with ``robots_vary``, for every swarm size up to ``config.robots``)."""
+    consts = constants(config, max_sims, max_trees, count_ticks, robots_vary, unroll_spots)
     return build_source(TEMPLATE.read_text(encoding="utf-8"), consts, controller, header=header)

@@ -11,7 +11,10 @@ One parallel iteration owns one simulation: nine (N_ROBOTS) differential-drive
 discs and a frisbee in a walled arena. Each 100 ms control step: sense (8 IR
 rays, camera thirds, compass, range-and-bearing), tick every robot's tree, turn
 vgoal into wheel speeds, then SUBSTEPS physics sub-steps with position-based
-contact projection. Random numbers come from the PCG hash keyed by
+contact projection. The swarm size is a compile-time constant, or (ROBOTS_VARY) each
+simulation's own count ``robots[s]`` within fields of N_ROBOTS slots, so that one compiled
+module runs every size (``btc scale``); loops over robots run to ``robot_count(s)`` either way,
+with the same arithmetic. Random numbers come from the PCG hash keyed by
 (seed, scenario, robot, tick, channel), so results do not depend on batch layout
 or thread count. Angles turn with ``cos_sin`` (btlang's polynomial, as every
 backend computes it alike), and ``loop_iterations_per_tick`` (host driver) sizes
@@ -38,7 +41,9 @@ from btlang.codegen.taichi_lib import (  # noqa: F401  (some names are used by g
 
 # ==== BEGIN CONSTANTS (replaced by runtime.world) ====
 MAX_SIMS = 4
-N_ROBOTS = 9
+N_ROBOTS = 9  # robot slots per simulation (the fields' robot axis)
+ROBOTS_VARY = 0  # 0: every simulation has N_ROBOTS robots; 1: simulation s has robots[s] (1..N_ROBOTS)
+UNROLL_SPOTS = 1  # 1: the relocation spot search unrolls its robot loop (GPU drivers' loop budget); 0: a loop
 MAX_TREES = 4
 MAX_NODES = 64
 MAX_MEM = 16
@@ -112,6 +117,7 @@ disc_spin = ti.field(ti.f32, shape=MAX_SIMS)  # rad/s, anticlockwise
 sum_dx = ti.field(ti.f32, shape=MAX_SIMS)
 relocated = ti.field(ti.i32, shape=MAX_SIMS)  # frisbee relocations during the last control step
 scenario = ti.field(ti.u32, shape=MAX_SIMS)
+robots = ti.field(ti.i32, shape=MAX_SIMS)  # swarm size per simulation (read under ROBOTS_VARY only)
 age = ti.field(ti.i32, shape=MAX_SIMS)  # control steps since the reset
 finished = ti.field(ti.i32, shape=MAX_SIMS)  # canary passes since the reset: CANARY per whole launch
 domain = ti.Vector.field(4, ti.f32, shape=MAX_SIMS)  # this scenario's MU_DISC, FLOOR_DECEL, WHEEL_NOISE, latency on (1) / off (0)
@@ -120,7 +126,9 @@ motion = ti.Vector.field(4, ti.f32, shape=(MAX_SIMS, N_ROBOTS))  # v, omega, cos
 midway = ti.Vector.field(2, ti.f32, shape=(MAX_SIMS, N_ROBOTS))  # heading at the current sub-step's middle
 coarse = ti.Vector.field(3, ti.f32, shape=(MAX_SIMS, N_ROBOTS))  # the whole step's exact arc: dx, dy, dtheta
 near = ti.field(ti.i32, shape=(MAX_SIMS, N_ROBOTS))  # 1: may touch something this step (sub-stepped)
-impulse = ti.Vector.field(2, ti.f32, shape=(MAX_SIMS, N_ROBOTS))  # robot-frisbee normal, tangential (per mass)
+impulse = ti.Vector.field(2, ti.f32, shape=(MAX_SIMS, N_ROBOTS))  # per frisbee contact: normal, tangential (per mass)
+contact = ti.Vector.field(4, ti.f32, shape=(MAX_SIMS, N_ROBOTS))  # per frisbee contact: normal x, y; robot point velocity x, y
+closing = ti.field(ti.f32, shape=(MAX_SIMS, N_ROBOTS))  # per frisbee contact: the gap's closing speed, max(gap, 0) / dts
 
 # ---- blackboard and controller state --------------------------------------------------------
 tree_of = ti.field(ti.i32, shape=(MAX_SIMS, N_ROBOTS))
@@ -143,6 +151,18 @@ counts = ti.field(ti.i32, shape=(MAX_TREES, MAX_NODES))  # ticks per node (COUNT
 spots = ti.Vector.field(2, ti.f32, shape=N_SPOTS)
 ir_dir = ti.Vector.field(2, ti.f32, shape=N_IR)  # IR_COS, IR_SIN (host fills)
 blue_dir = ti.Vector.field(2, ti.f32, shape=8)  # BLUE_X, BLUE_Y (host fills)
+
+
+# ---- swarm size -----------------------------------------------------------------------------
+@ti.func
+def robot_count(s):
+    """The robots of simulation s, the bound of every loop over robots: N_ROBOTS (a compile-time
+    constant), or under ROBOTS_VARY its own count, so one module serves every swarm size up to N_ROBOTS
+    (robots past the count hold slots that nothing reads)."""
+    n = N_ROBOTS
+    if ti.static(ROBOTS_VARY == 1):
+        n = robots[s]
+    return n
 
 
 # ---- registers ------------------------------------------------------------------------------
@@ -205,19 +225,18 @@ def tick_tree(s, r, tid, seed, tick):
 # ---- sensors --------------------------------------------------------------------------------
 @ti.func
 def ray_disc(ox, oy, ux, uy, cx, cy, rad):
-    """Distance along the unit ray (o, u) to the disc (c, rad); 0 inside; large if missed."""
+    """Distance along the unit ray (o, u) to the disc (c, rad); 0 inside; large if missed.
+
+    Branch-free (selects of values computed either way): hits and misses of neighbours' discs do not
+    follow a pattern a CPU's branch predictor can learn."""
     wx = cx - ox
     wy = cy - oy
     b = wx * ux + wy * uy
     c2 = wx * wx + wy * wy - rad * rad
-    t = ti.f32(1e9)
-    if c2 <= 0.0:
-        t = 0.0
-    elif b > 0.0:
-        d = b * b - c2
-        if d >= 0.0:
-            t = b - ti.sqrt(d)
-    return t
+    d = b * b - c2
+    hit = b - ti.sqrt(ti.max(d, 0.0))  # used only where d >= 0, as it is computed there
+    t = ti.select((b > 0.0) & (d >= 0.0), hit, ti.f32(1e9))
+    return ti.select(c2 <= 0.0, ti.f32(0.0), t)
 
 
 @ti.func
@@ -246,6 +265,7 @@ def noise(seed, s, r, tick, channel):
 @ti.func
 def sense_ir(s, i, seed, tick):
     """The eight IR readings into prox[s, i, :] (ray from the body edge to walls and robots); returns vprox."""
+    nr = robot_count(s)
     p = pose[s, i]
     hd = heading[s, i]
     c = hd[0]
@@ -265,7 +285,7 @@ def sense_ir(s, i, seed, tick):
             t = ray_walls(p[0] + RADIUS * ux, p[1] + RADIUS * uy, ux, uy)
         prox[s, i, k] = t
     reach = 3 * RADIUS + IR_RANGE
-    for j in range(N_ROBOTS):
+    for j in range(nr):
         q = pose[s, j]
         dx = q[0] - p[0]
         dy = q[1] - p[1]
@@ -298,6 +318,7 @@ def sense_camera(s, i):
     A third sees blue when the part of the frisbee's angular interval inside it is not wholly
     covered by one robot nearer than the frisbee (partial covers by several robots are not summed),
     and the frisbee's centre is within CAMERA_RANGE of the camera (CAMERA_OFFSET ahead of the centre)."""
+    nr = robot_count(s)
     hd = heading[s, i]
     c = hd[0]
     sn = hd[1]
@@ -326,7 +347,7 @@ def sense_camera(s, i):
             if a[k] < b[k]:
                 seen[k] = 1
         if seen[0] + seen[1] + seen[2] > 0:
-            for j in range(N_ROBOTS):
+            for j in range(nr):
                 q = pose[s, j]
                 qx = q[0] - p[0]
                 qy = q[1] - p[1]
@@ -359,6 +380,7 @@ def blue_vector(bits):
 @ti.func
 def sense_compass_rab(s, i, seed, tick):
     """(vup, vattr) as one 4-vector, in the robot frame of the (noisy) compass heading."""
+    nr = robot_count(s)
     p = pose[s, i]
     e = COMPASS_NOISE * noise(seed, s, i, tick, CH_COMPASS)  # small angle: rotate and renormalise
     h = heading[s, i]
@@ -370,7 +392,7 @@ def sense_compass_rab(s, i, seed, tick):
     ax = ti.f32(0.0)
     ay = ti.f32(0.0)
     base = hash_key(seed, scenario[s], ti.cast(i, ti.u32), ti.cast(tick, ti.u32), ti.u32(CH_RAB))
-    for j in range(N_ROBOTS):
+    for j in range(nr):
         q = pose[s, j]
         dx = q[0] - p[0]
         dy = q[1] - p[1]
@@ -476,14 +498,15 @@ def wrap(th):
 def mark_near(s):
     """Which robots may touch a wall, a robot or the frisbee during this step (they are sub-stepped);
     the others drive their whole arc in one exact step. Returns 1 if any robot is near."""
+    nr = robot_count(s)
     reach = 1.5 * V_MAX * DT * (1.0 + 2.0 * WHEEL_NOISE) + 0.002  # a robot's largest move in one step (own and pushed), plus a margin
     any_near = 0
     f = disc[s]
     fv = disc_vel[s]
     disc_reach = reach + norm(fv[0], fv[1]) * DT
-    for i in range(N_ROBOTS):
+    for i in range(nr):
         near[s, i] = 0
-    for i in range(N_ROBOTS):
+    for i in range(nr):
         p = pose[s, i]
         flag = near[s, i]
         if (p[0] > HALF_X - RADIUS - reach or p[0] < -HALF_X + RADIUS + reach
@@ -494,7 +517,7 @@ def mark_near(s):
         gap = RADIUS + DISC_RADIUS + disc_reach
         if dx * dx + dy * dy < gap * gap:
             flag = 1
-        for j in range(i + 1, N_ROBOTS):
+        for j in range(i + 1, nr):
             q = pose[s, j]
             ex = q[0] - p[0]
             ey = q[1] - p[1]
@@ -509,7 +532,8 @@ def mark_near(s):
 @ti.func
 def integrate_robots(s, dts, sub):
     """Near robots: one exact sub-step arc; the others: their whole step's arc at the first sub-step."""
-    for i in range(N_ROBOTS):
+    nr = robot_count(s)
+    for i in range(nr):
         p = pose[s, i]
         if near[s, i] == 1:
             m = motion[s, i]
@@ -535,6 +559,7 @@ def push_disc(s, dts):
     speed and mu*g*dt/(k*r) of spin per sub-step (rim contact: torque mu*m*g*r, inertia k*m*r^2). Robot
     contact: inelastic along the normal (speculative: a gap may close within the sub-step), Coulomb
     friction MU_DISC along the tangent, which also spins the frisbee."""
+    nr = robot_count(s)
     f = disc[s]
     v = disc_vel[s]
     w = disc_spin[s]
@@ -546,8 +571,7 @@ def push_disc(s, dts):
     spin_cap = decel * dts / (SPIN_K * DISC_RADIUS)
     touched = False
     mask = 0  # robots within 1 cm of the frisbee: the only possible contacts
-    for i in range(N_ROBOTS):
-        impulse[s, i] = vec2(0.0, 0.0)
+    for i in range(nr):
         if near[s, i] == 1:
             a = pose[s, i]
             dx = f[0] - a[0]
@@ -557,7 +581,35 @@ def push_disc(s, dts):
     passes = CONTACT_ITERS
     if mask == 0:
         passes = 1  # the floor alone: one pass is exact
+    # the contacts' geometry, fixed while the passes run (they move no robot): listed once, in robot order
+    contacts = 0
+    for i in range(nr):
+        if (mask >> i) & 1 == 1:
+            a = pose[s, i]
+            dx = f[0] - a[0]
+            dy = f[1] - a[1]
+            d = ti.sqrt(dx * dx + dy * dy)
+            gap = d - (RADIUS + DISC_RADIUS)
+            if d > 1e-9:
+                nx = dx / d
+                ny = dy / d
+                m = motion[s, i]
+                hd = midway[s, i]
+                # the robot's contact point moves at v*heading + omega x (RADIUS n)
+                rx = m[0] * hd[0] - m[1] * RADIUS * ny
+                ry = m[0] * hd[1] + m[1] * RADIUS * nx
+                contact[s, contacts] = ti.Vector([nx, ny, rx, ry], ti.f32)
+                closing[s, contacts] = ti.max(gap, 0.0) / dts
+                impulse[s, contacts] = vec2(0.0, 0.0)
+                contacts += 1
     for _ in range(passes):
+        # a pass that changes no bit of the solver's state leaves every later pass nothing to do:
+        # stop there (the same result as running them all)
+        v0 = v
+        w0 = w
+        floor0 = floor
+        twist0 = twist
+        moved = 0
         nf = vec2(floor[0] - v[0], floor[1] - v[1])
         nl = norm(nf[0], nf[1])
         if nl > cap:
@@ -567,36 +619,31 @@ def push_disc(s, dts):
         nt = ti.min(ti.max(twist - w, -spin_cap), spin_cap)
         w += nt - twist
         twist = nt
-        for i in range(N_ROBOTS):
-            if (mask >> i) & 1 == 1:
-                a = pose[s, i]
-                dx = f[0] - a[0]
-                dy = f[1] - a[1]
-                d = ti.sqrt(dx * dx + dy * dy)
-                gap = d - (RADIUS + DISC_RADIUS)
-                if d > 1e-9:
-                    nx = dx / d
-                    ny = dy / d
-                    m = motion[s, i]
-                    hd = midway[s, i]
-                    # the robot's contact point moves at v*heading + omega x (RADIUS n)
-                    rx = m[0] * hd[0] - m[1] * RADIUS * ny
-                    ry = m[0] * hd[1] + m[1] * RADIUS * nx
-                    acc = impulse[s, i]
-                    vn = (v[0] - rx) * nx + (v[1] - ry) * ny + ti.max(gap, 0.0) / dts
-                    jn = ti.max(acc[0] - vn, 0.0)
-                    djn = jn - acc[0]
-                    v = vec2(v[0] + djn * nx, v[1] + djn * ny)
-                    # tangent t = (-ny, nx); the frisbee's contact point moves at v.t - w*DISC_RADIUS
-                    vt = -(v[0] - rx) * ny + (v[1] - ry) * nx - w * DISC_RADIUS
-                    lim = dom[0] * jn
-                    jt = ti.min(ti.max(acc[1] - vt / (1.0 + 1.0 / SPIN_K), -lim), lim)
-                    djt = jt - acc[1]
-                    v = vec2(v[0] - djt * ny, v[1] + djt * nx)
-                    w -= djt / (SPIN_K * DISC_RADIUS)
-                    impulse[s, i] = vec2(jn, jt)
-                    if jn > 0.0:
-                        touched = True
+        for c in range(contacts):
+            g = contact[s, c]
+            nx = g[0]
+            ny = g[1]
+            rx = g[2]
+            ry = g[3]
+            acc = impulse[s, c]
+            vn = (v[0] - rx) * nx + (v[1] - ry) * ny + closing[s, c]
+            jn = ti.max(acc[0] - vn, 0.0)
+            djn = jn - acc[0]
+            v = vec2(v[0] + djn * nx, v[1] + djn * ny)
+            # tangent t = (-ny, nx); the frisbee's contact point moves at v.t - w*DISC_RADIUS
+            vt = -(v[0] - rx) * ny + (v[1] - ry) * nx - w * DISC_RADIUS
+            lim = dom[0] * jn
+            jt = ti.min(ti.max(acc[1] - vt / (1.0 + 1.0 / SPIN_K), -lim), lim)
+            djt = jt - acc[1]
+            v = vec2(v[0] - djt * ny, v[1] + djt * nx)
+            w -= djt / (SPIN_K * DISC_RADIUS)
+            impulse[s, c] = vec2(jn, jt)
+            if jn > 0.0:
+                touched = True
+            moved |= changed(acc[0], jn) | changed(acc[1], jt)
+        if (moved | changed(v0[0], v[0]) | changed(v0[1], v[1]) | changed(w0, w) | changed(floor0[0], floor[0])
+                | changed(floor0[1], floor[1]) | changed(twist0, twist)) == 0:
+            break
     disc_vel[s] = v
     disc_spin[s] = w
     # where the frisbee goes this sub-step: pushed, at its new velocity; sliding free, exactly (uniform
@@ -615,6 +662,12 @@ def push_disc(s, dts):
 
 
 @ti.func
+def changed(a, b):
+    """1 if the f32 values a and b differ in any bit (-0.0 and 0.0 do, a NaN and itself do not), else 0."""
+    return ti.select(ti.bit_cast(a, ti.u32) != ti.bit_cast(b, ti.u32), 1, 0)
+
+
+@ti.func
 def unit(dx, dy, d):
     """(dx, dy) / d, the contact normal of two overlapping discs ((1, 0) if their centres coincide)."""
     n = vec2(1.0, 0.0)
@@ -628,10 +681,11 @@ def separate_robots(s, dts, it):
     """Robot-robot overlaps split equally; on the first pass (it == 0), Coulomb friction (robot_friction times the
     normal correction) cancels the contact points' relative sliding during this sub-step. Returns how many
     pairs overlapped by more than 10 micrometres."""
+    nr = robot_count(s)
     found = 0
-    for i in range(N_ROBOTS):
+    for i in range(nr):
         if near[s, i] == 1:
-            for j in range(i + 1, N_ROBOTS):
+            for j in range(i + 1, nr):
                 a = pose[s, i]
                 b = pose[s, j]
                 dx = b[0] - a[0]
@@ -669,8 +723,9 @@ def separate_robots(s, dts, it):
 def separate_disc(s):
     """Residual robot-frisbee overlaps (a blocked push, a turning robot): the frisbee takes DISC_SHARE.
     Returns how many overlapped by more than 10 micrometres."""
+    nr = robot_count(s)
     found = 0
-    for i in range(N_ROBOTS):
+    for i in range(nr):
         if near[s, i] == 1:
             a = pose[s, i]
             f = disc[s]
@@ -693,7 +748,8 @@ def separate_disc(s):
 
 @ti.func
 def keep_in_arena(s):
-    for i in range(N_ROBOTS):
+    nr = robot_count(s)
+    for i in range(nr):
         p = pose[s, i]
         p[0] = ti.min(ti.max(p[0], -HALF_X + RADIUS), HALF_X - RADIUS)
         p[1] = ti.min(ti.max(p[1], -HALF_Y + RADIUS), HALF_Y - RADIUS)
@@ -711,14 +767,26 @@ def keep_in_arena(s):
 
 
 @ti.func
+def spot_blocked(s, i, x, y):
+    p = pose[s, i]
+    dx = p[0] - x
+    dy = p[1] - y
+    return dx * dx + dy * dy < (RADIUS + DISC_RADIUS + PLACE_GAP) ** 2
+
+
+@ti.func
 def spot_is_free(s, x, y):
+    nr = robot_count(s)
     free = 1
-    for i in ti.static(range(N_ROBOTS)):  # unrolled: the spot search may run every sub-step (GPU loop budget)
-        p = pose[s, i]
-        dx = p[0] - x
-        dy = p[1] - y
-        if dx * dx + dy * dy < (RADIUS + DISC_RADIUS + PLACE_GAP) ** 2:
-            free = 0
+    if ti.static(UNROLL_SPOTS == 1):
+        for i in ti.static(range(N_ROBOTS)):  # unrolled: the spot search may run every sub-step (GPU loop budget)
+            if i < nr:
+                if spot_blocked(s, i, x, y):
+                    free = 0
+    else:
+        for i in range(nr):  # a loop: the unrolled one costs the CPU compile seconds
+            if spot_blocked(s, i, x, y):
+                free = 0
     return free
 
 
@@ -799,10 +867,11 @@ def draw_domain(s, seed):
 
 @ti.func
 def control_step(s, seed, tick):
-    for i in range(N_ROBOTS):
+    nr = robot_count(s)
+    for i in range(nr):
         sense(s, i, seed, tick)
     age[s] = age[s] + 1
-    for i in range(N_ROBOTS):
+    for i in range(nr):
         w = control(s, i, seed, tick)
         drive(s, i, seed, tick, w)
     relocated[s] = 0
@@ -899,7 +968,7 @@ def loop_iterations_per_tick(tree_nodes, n_sims):
                              + loop(n) + loop(n))  # sense_camera, sense_compass_rab
     control = loop(n) + n * (2 * tree_nodes + 1)  # control: tick_tree's walk
     marking = loop(n) + loop(n) + n * loop(n)  # mark_near
-    substep = (loop(n) + loop(CONTACT_ITERS) + CONTACT_ITERS * loop(n)  # push_disc
+    substep = (loop(n) + loop(n) + loop(CONTACT_ITERS) + CONTACT_ITERS * loop(n)  # push_disc
                + loop(n)  # integrate_robots
                + loop(CONTACT_ITERS) + CONTACT_ITERS * (loop(n) + n * loop(n) + loop(n) + loop(n))  # projection
                + loop(N_SPOTS))  # relocate_disc: the spot search, in any sub-step of some lane

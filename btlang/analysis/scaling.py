@@ -5,6 +5,10 @@ each on the same scenario ids and seed; fitness is the mean f_raw with its 95% i
 cooperation a swarm of n would at best reach the linear reference n·f(1); a size where the mean
 exceeds it (``superlinear``) is evidence of emergent cooperation. The paper: superlinear up to
 n = 7, a plateau near f = 0.3 beyond.
+
+Every size runs in one compiled simulator, built for the largest swarm the limits allow with the
+swarm size a run-time value (``runtime.api.simulate``'s ``robot_slots``): one compile for the whole
+study (and every later one), and the same results as a simulator built for each size.
 """
 
 from __future__ import annotations
@@ -49,7 +53,9 @@ def scale(tree: Node, sizes: list[int], runs: int, seed: int, world: SimConfig,
     rows: list[dict[str, float | int | bool | None]] = []
     single: float | None = None
     for n in sizes:
-        f = np.asarray(api.simulate(tree, replace(world, robots=n), sims=runs, seed=seed).f_raw, np.float64)
+        res = api.simulate(tree, replace(world, robots=n), sims=runs, seed=seed,
+                           robot_slots=world.limits.max_robots)
+        f = np.asarray(res.f_raw, np.float64)
         mean, std, ci = mean_ci95(f)
         if n == 1:
             single = mean
