@@ -36,7 +36,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/evolution.py
 	$(BIN)/python benchmarks/analysis.py
 	$(BIN)/python benchmarks/tune.py
-	$(BIN)/python benchmarks/ray.py
+	$(BIN)/python benchmarks/scaleout.py
 
 # Mutation testing (slow, not in CI): the modules and tests named in pyproject.toml [tool.mutmut].
 mutate: $(STAMP)

@@ -13,7 +13,7 @@ simulations on Ray actors against in one process, and Ray's own overheads (issue
 
 Prints a table and writes JSON.
 
-    .venv/bin/python benchmarks/ray.py [--runs 4] [--generations 20] [--out benchmarks/results/ray.json]
+    .venv/bin/python benchmarks/scaleout.py [--runs 4] [--generations 20] [--out benchmarks/results/scaleout.json]
 """
 
 from __future__ import annotations
@@ -80,7 +80,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=4, help="runs of the experiment (default 4)")
     ap.add_argument("--generations", type=int, default=12, help="generations per run (default 12)")
-    ap.add_argument("--out", default=str(ROOT / "benchmarks/results/ray.json"))
+    ap.add_argument("--out", default=str(ROOT / "benchmarks/results/scaleout.json"))
     args = ap.parse_args()
     job = [*JOB, "--generations", str(args.generations)]
     results: dict = {"machine": f"{platform.machine()} {os.cpu_count()} cores, {platform.platform()}",
