@@ -13,7 +13,8 @@ simulations on Ray actors against in one process, and Ray's own overheads (issue
 
 Prints a table and writes JSON.
 
-    .venv/bin/python benchmarks/scaleout.py [--runs 4] [--generations 20] [--out benchmarks/results/scaleout.json]
+    .venv/bin/python benchmarks/scaleout.py [--runs 4] [--generations 12]
+        [--out benchmarks/results/scaleout.json]
 """
 
 from __future__ import annotations
