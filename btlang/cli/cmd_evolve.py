@@ -51,6 +51,7 @@ from btlang.cli.evolution_options import (
 )
 from btlang.errors import BtlangError, UsageError
 from btlang.evolution.config import EAConfig
+from btlang.evolution.experiment import clear_unbegun, never_began
 from btlang.evolution.individual import Individual
 from btlang.evolution.results import write_results
 
@@ -183,30 +184,6 @@ def _open_link(network: dict | None) -> ZmqTransport | None:
     return open_transport(network, -1, "evolve")
 
 
-def _never_began(out: Path) -> bool:
-    """True for a run folder whose start failed or was killed before the run's first checkpoint
-    (the store is created before the simulator compiles): a store of this schema without a
-    checkpoint and without a single recorded generation, so nothing of value would be lost."""
-    from btlang.evolution.run import CHECKPOINT
-    from btlang.evolution.store import RunStore
-
-    if (out / CHECKPOINT).exists():
-        return False
-    try:
-        store = RunStore.open(out)
-    except BtlangError:
-        return False  # not a run store of ours: never touched
-    try:
-        return not store.generations()
-    finally:
-        store.close(None)
-
-
-def _clear_unbegun(out: Path) -> None:
-    for name in ("run.sqlite", "run.sqlite-wal", "run.sqlite-shm"):
-        (out / name).unlink(missing_ok=True)
-
-
 def _progress_line(evo: Evolution, summary: GenerationSummary) -> str:
     total = evo.config.total_generations
     bests = summary.best
@@ -320,10 +297,10 @@ def run(args: argparse.Namespace) -> int:
         engine = engine_settings(args, None, islands=config.islands)
         _check_simulation(config)
         out = Path(args.out) if args.out else Path("runs") / datetime.now().strftime("evolve-%Y%m%d-%H%M%S")
-        if (out / CHECKPOINT).exists() or ((out / "run.sqlite").exists() and not _never_began(out)):
+        if (out / CHECKPOINT).exists() or ((out / "run.sqlite").exists() and not never_began(out)):
             raise BtlangError(f"{out}: already holds a run (use --resume {out}, or another --out)")
         if (out / "run.sqlite").exists():
-            _clear_unbegun(out)
+            clear_unbegun(out)
             if not args.quiet:
                 print(f"btc evolve: {out} holds a run that never began (its start failed or was killed "
                       "before the first checkpoint); starting it again in place")

@@ -177,18 +177,32 @@ def run_state(directory: Path) -> str:
     return "begun"
 
 
-def _never_began(directory: Path) -> bool:
-    """A store that recorded no generation (its start failed before the first checkpoint)."""
+def never_began(directory: Path) -> bool:
+    """True for a run folder whose start failed or was killed before the run's first checkpoint
+    (the store is created before the simulator compiles): a store of this schema without a
+    checkpoint and without a single recorded generation, so nothing of value would be lost
+    (``btc evolve --out`` and ``run_one`` then start it again in place)."""
+    from btlang.evolution.run import CHECKPOINT
     from btlang.evolution.store import RunStore
 
+    if (directory / CHECKPOINT).exists():
+        return False
     try:
         store = RunStore.open(directory)
     except BtlangError:
-        return False
+        return False  # not a run store of ours: never touched
     try:
         return not store.generations()
     finally:
         store.close(None)
+
+
+def clear_unbegun(directory: Path) -> None:
+    """Remove the store of a run that ``never_began``."""
+    from btlang.evolution.store import DB_NAME
+
+    for name in (DB_NAME, DB_NAME + "-wal", DB_NAME + "-shm"):
+        (directory / name).unlink(missing_ok=True)
 
 
 def run_one(config: EAConfig, directory: Path, fresh: int, should_stop: Callable[[], bool] | None = None,
@@ -207,11 +221,10 @@ def run_one(config: EAConfig, directory: Path, fresh: int, should_stop: Callable
         return "finished"
     if state == "new":
         if (directory / DB_NAME).exists():  # a start that never checkpointed, or a damaged run
-            if not _never_began(directory):
+            if not never_began(directory):
                 raise BtlangError(f"{directory}: its store holds generations but there is no checkpoint to "
                                   "resume from; move the run away to redo it (nothing was changed)")
-            for name in (DB_NAME, DB_NAME + "-wal", DB_NAME + "-shm"):
-                (directory / name).unlink(missing_ok=True)
+            clear_unbegun(directory)
         store = RunStore.create(directory, config.to_dict())
         try:
             evo = Evolution.new(config, out_dir=directory, store=store)
