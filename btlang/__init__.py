@@ -30,7 +30,7 @@ _PROVIDERS = {
     "SimConfig": "simulation", "EAConfig": "runs",
     "Node": "trees", "Reduced": "trees", "Equivalence": "trees", "Explanation": "trees",
     "Simulation": "simulation", "TrajectoryLog": "simulation", "Generation": "runs", "Run": "runs",
-    "Experiment": "experiments", "Tuned": "tuning",
+    "Episode": "runs", "Experiment": "experiments", "Tuned": "tuning",
     "BtlangError": "trees", "ParseError": "trees", "UsageError": "trees",
 }
 
@@ -40,13 +40,13 @@ __all__ = [
     "evolve", "open_run", "experiment", "open_experiment", "tune",
     "SimConfig", "EAConfig",
     "Node", "Reduced", "Equivalence", "Explanation", "Simulation", "TrajectoryLog", "Generation", "Run",
-    "Experiment", "Tuned",
+    "Episode", "Experiment", "Tuned",
     "BtlangError", "ParseError", "UsageError",
 ]
 
 if TYPE_CHECKING:
     from btlang.api.experiments import Experiment, experiment, open_experiment
-    from btlang.api.runs import EAConfig, Generation, Run, evolve, open_run
+    from btlang.api.runs import EAConfig, Episode, Generation, Run, evolve, open_run
     from btlang.api.simulation import SimConfig, Simulation, TrajectoryLog, draw_trails, metrics, simulate
     from btlang.api.trees import (
         BtlangError,

@@ -6,6 +6,9 @@ cache) one module per process and configuration: fields sized for
 controller. Per generation a caller only uploads arrays: ``evaluate`` = ``reset``
 (scenario poses) + ``load`` (trees) + ``run`` (ticks). ``run`` continues from the
 current state, so a "real" swarm can keep its poses while robots load new trees.
+``run_recorded`` runs the same control steps one launch at a time and records every
+simulation's poses, frisbee centre and wheel speeds (for a fitness computed in Python,
+``btlang.evolve(..., fitness=f)``); its results are ``run``'s, bit for bit.
 
 Backends: ``bytecode`` (the interpreter generated from the node table; any
 population, no recompile) and ``specialised`` (straight-line Taichi for the
@@ -50,6 +53,22 @@ class EvalResult:
     sum_dx: np.ndarray  # float32 [S]: the frisbee's summed x movement (relocation jumps excluded)
     f_raw: np.ndarray  # float64 [S]: -sum_dx / (t_sim * v_max)
     seconds: float = 0.0  # simulated time
+
+
+@dataclass(frozen=True)
+class Recording:
+    """What ``Simulator.run_recorded`` saw of every simulation of the batch, tick by tick: the
+    arrays are read-only, simulation-major (index ``k`` is the batch's simulation ``k``), with
+    ``robot_slots`` robots per simulation (those past a simulation's own size hold nothing)."""
+
+    result: EvalResult  # the stretch's sum_dx and f_raw, exactly as ``run`` gives them
+    poses: np.ndarray  # float32 [S, T+1, robot_slots, 3]: x, y, heading; row 0 the start
+    frisbee: np.ndarray  # float32 [S, T+1, 2]: the frisbee's centre; row 0 the start
+    wheels: np.ndarray  # float32 [S, T, robot_slots, 2]: wheel speeds applied during each tick (m/s)
+    relocated: np.ndarray  # bool [S, T]: the frisbee was relocated (touched a +-x wall) in that tick
+    robots: np.ndarray  # int64 [S]: each simulation's swarm size
+    scenarios: np.ndarray  # uint32 [S]
+    seed: int
 
 
 def _get_module(
@@ -259,6 +278,35 @@ class Simulator:
         self._check_owner()
         self.mod.zero_sum_dx(self.n_sims)
         return self._run_logged(int(ticks), sim)
+
+    def run_recorded(self, ticks: int) -> Recording:
+        """Advance every simulation by ``ticks`` control steps, tick by tick (the same kernels
+        and results as ``run``), recording every simulation's poses, frisbee centre, wheel speeds
+        and relocations: each field is read whole once per tick."""
+        self._check_owner()
+        self.mod.zero_sum_dx(self.n_sims)
+        ticks = int(ticks)
+        n, r = self.n_sims, self.robot_slots
+        poses = np.zeros((n, ticks + 1, r, 3), np.float32)
+        frisbee = np.zeros((n, ticks + 1, 2), np.float32)
+        wheels = np.zeros((n, ticks, r, 2), np.float32)
+        relocated = np.zeros((n, ticks), bool)
+        self._record_world(poses, frisbee, 0)
+        for t in range(ticks):
+            self._advance(1)
+            self._record_world(poses, frisbee, t + 1)
+            wheels[:, t] = self.mod.wheels.to_numpy()[:n]
+            relocated[:, t] = self.mod.relocated.to_numpy()[:n] > 0
+        self._check_advanced()
+        for a in (poses, frisbee, wheels, relocated):
+            a.setflags(write=False)
+        return Recording(self._result(ticks), poses, frisbee, wheels, relocated, self._robots.copy(),
+                         self._scen.copy(), self.seed)
+
+    def _record_world(self, poses: np.ndarray, frisbee: np.ndarray, row: int) -> None:
+        """Every simulation's poses and frisbee centre now, as row ``row`` of the recording."""
+        poses[:, row] = self.mod.pose.to_numpy()[: self.n_sims]
+        frisbee[:, row] = self.mod.disc.to_numpy()[: self.n_sims]
 
     def ticks_per_launch(self) -> int:
         """Control steps per ``simulate`` launch: the whole run on the CPU; on a GPU as many as keep

@@ -107,3 +107,26 @@ def test_paper_experiment_prints_table2_beside_the_papers_and_saves_figure2(tmp_
     assert other.returncode == 1
     assert other.stderr.splitlines()[-1].startswith(
         f"paper_experiment: error: {out}: holds another experiment (seed 0 there, 7 asked)")
+
+
+def test_custom_fitness_evolves_for_its_cooperative_objective_and_reports_the_champion(tmp_path):
+    done = run("custom_fitness.py", "--tiny", "--weight", "2", "--out", str(tmp_path))
+    assert done.returncode == 0, done.stderr
+    figures = json.loads((tmp_path / "custom_fitness.json").read_text())
+    opened = btlang.open_run(figures["directory"])
+    assert opened.fitness == figures["fitness"] == "custom: __main__.cooperative.<locals>.cooperative_fitness"
+    c = opened.config
+    assert (c.islands, c.pop, opened.generations, c.robots, c.seconds) == (2, 16, 2, 9, 3.0)
+    assert not c.real_swarm
+    assert btlang.parse(figures["champion"]) == opened.champion
+    best = opened.fresh[0]
+    assert figures["fresh"]["mean"] == best.mean and figures["fresh"]["n"] == best.n == 8
+    # the objective recomputed from the champion's logged fresh runs: f_raw + 2 * push * coop
+    world = btlang.SimConfig(seconds=3.0)
+    sim = btlang.simulate(opened.champion, world, sims=8, seed=best.seed, logs=8)
+    objective = [f + 2 * btlang.metrics(log)["push"] * btlang.metrics(log)["coop"]
+                 for f, log in zip(sim.fitness, sim.logs, strict=True)]
+    assert best.mean == pytest.approx(sum(objective) / 8, abs=1e-12)
+    assert figures["f_raw"]["mean"] == sim.mean
+    assert figures["metrics_scenario_0"] == btlang.metrics(sim.logs[0])
+    assert f"{best.mean:+.4f} ± {best.ci95:.4f} (95%)" in done.stdout

@@ -5,7 +5,9 @@ islands, run store, checkpoints, the fresh evaluation of the candidates, ``best.
 ``best.reduced.bt``) writing a run directory that every ``btc runs``/``report``/``metrics``
 command reads, and ``btc evolve --resume DIR`` continues. ``open_run`` reads such a directory
 back as a ``Run``: settings, per-generation history, champion, fresh fitness, and (with pandas)
-its tables as DataFrames.
+its tables as DataFrames. ``evolve(..., fitness=f)`` evolves for a fitness of the caller's own,
+``f(episode)`` of every simulation (``Episode``, ``btlang.evolution.episode``), in the EA and in
+the fresh evaluation that picks the champion.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from btlang.api import arguments as check
 from btlang.ast import Node
 from btlang.errors import BtlangError, UsageError
 from btlang.evolution.config import EAConfig
+from btlang.evolution.episode import Episode
 
 if TYPE_CHECKING:
     import pandas
@@ -31,9 +34,10 @@ if TYPE_CHECKING:
     from btlang.evolution.fresh import FreshResult
     from btlang.evolution.run import GenerationSummary
 
-__all__ = ["EAConfig", "Generation", "Run", "evolve", "open_run"]
+__all__ = ["EAConfig", "Episode", "Generation", "Run", "evolve", "open_run"]
 
 TABLES = ("population", "generations", "individuals", "migrations", "fresh")
+PAPER_FITNESS = "paper"  # Run.fitness of a run evolved for the paper's f_evo (no "fitness" in its store)
 
 
 @dataclass(frozen=True)
@@ -81,7 +85,10 @@ class Run:
     result as the robot runs it, prefix included (``best.bt``: the best candidate by fresh
     fitness, or the EA's fittest when the run was not evaluated afresh; None before the first
     generation); ``fresh``: the newest fresh evaluation of the candidates, best first
-    (``btlang.evolution.fresh.FreshResult``: id, tree, source, n, mean, std, ci95, seed, ...)."""
+    (``btlang.evolution.fresh.FreshResult``: id, tree, source, n, mean, std, ci95, seed, ...).
+    ``fitness``: ``paper`` (f_evo in the EA, f_raw fresh) or, for a run evolved with a fitness
+    function of its own, ``custom: module.qualname``: then every EA and fresh figure is that
+    function's."""
 
     directory: Path
     config: EAConfig
@@ -89,6 +96,7 @@ class Run:
     history: tuple[Generation, ...]
     champion: Node | None
     fresh: tuple[FreshResult, ...]
+    fitness: str = PAPER_FITNESS
 
     @property
     def generations(self) -> int:
@@ -172,6 +180,7 @@ def open_run(directory: str | os.PathLike[str]) -> Run:
         fresh = tuple(stored(store))
         best = store.best()
         where = store.directory
+        fitness = str(store.config.get("fitness") or PAPER_FITNESS)
     finally:
         store.close(None)  # a reader leaves the run's status as it is
     champion: Node | None = None
@@ -181,11 +190,12 @@ def open_run(directory: str | os.PathLike[str]) -> Run:
         champion = with_prefix(parse(fresh[0].tree, f"<individual {fresh[0].id}>"))
     elif best is not None:
         champion = with_prefix(parse(best["tree"], f"<individual {best['id']}>"))
-    return Run(where, config, status, history, champion, fresh)
+    return Run(where, config, status, history, champion, fresh, fitness)
 
 
 def evolve(config: EAConfig, directory: str | os.PathLike[str], *,
-           progress: Callable[[Generation], object] | None = None, fresh: int = 256) -> Run:
+           progress: Callable[[Generation], object] | None = None, fresh: int = 256,
+           fitness: Callable[[Episode], float] | None = None) -> Run:
     """Run the island-model EA that ``btc evolve`` runs, with ``config``'s settings, recording
     everything in a new run directory ``directory`` (``btc runs show DIR`` reads it; an interrupted
     run continues with ``btc evolve --resume DIR``), and return it as a ``Run``.
@@ -195,26 +205,38 @@ def evolve(config: EAConfig, directory: str | os.PathLike[str], *,
     candidates are evaluated afresh on ``fresh`` held-out scenarios each (0: skip), and the best
     by that fresh fitness is written as ``DIR/best.bt`` and reduced as ``DIR/best.reduced.bt``:
     ``Run.champion``. Build ``config`` with ``EAConfig.preset("default", islands=..., pop=...,
-    elite=..., ...)`` (docs/evolution.md gives every setting). Raises ``BtlangError`` for bad
-    settings or a directory that already holds a run."""
+    elite=..., ...)`` (docs/evolution.md gives every setting).
+
+    ``fitness(episode)``: a fitness of your own, a finite real number for each simulation's
+    ``Episode`` (higher is fitter), used by the EA instead of the paper's f_evo and by the fresh
+    evaluation instead of f_raw, so it also picks the champion; the real swarm's segments keep the
+    paper's f_real. An exception it raises propagates as it is; ``btc evolve --resume`` cannot
+    continue such a run (the store names the function but cannot hold it). Raises ``BtlangError``
+    for bad settings, a directory that already holds a run, or a fitness result that is not a
+    finite real number."""
+    from btlang.evolution.episode import fitness_name
     from btlang.evolution.fresh import fresh_evaluate
     from btlang.evolution.results import write_results
-    from btlang.evolution.run import CHECKPOINT, Evolution
+    from btlang.evolution.run import CHECKPOINT, Evolution, default_evaluator
     from btlang.evolution.store import DB_NAME, RunStore
 
     check.instance("config", config, EAConfig, "btlang.EAConfig.preset('default', ...)")
     check.whole("fresh", fresh, low=0)
     if progress is not None and not callable(progress):
         raise UsageError(f"progress must be a function of one Generation, got {type(progress).__name__}")
+    if fitness is not None and not callable(fitness):
+        raise UsageError("fitness must be a function of one btlang.Episode returning a number, "
+                         f"got {type(fitness).__name__}")
     out = Path(check.path("directory", directory))
     config.simulation()  # a bad model or world is refused before anything is written
     config.reality()
     if (out / CHECKPOINT).exists() or (out / DB_NAME).exists():
         raise BtlangError(f"{out}: already holds a run (open it with btlang.open_run, continue it with "
                           f"btc evolve --resume {out}, or evolve into another directory)")
-    store = RunStore.create(out, config.to_dict())
+    named = None if fitness is None else fitness_name(fitness)
+    store = RunStore.create(out, config.to_dict() if named is None else dict(config.to_dict(), fitness=named))
     try:
-        evo = Evolution.new(config, out_dir=out, store=store)
+        evo = Evolution.new(config, default_evaluator(config, fitness), out_dir=out, store=store)
     except BaseException:
         store.close("failed")
         raise
@@ -239,9 +261,9 @@ def evolve(config: EAConfig, directory: str | os.PathLike[str], *,
     if fresh:
         reader = RunStore.open(out)
         try:
-            results = fresh_evaluate(reader, n=fresh)
+            results = fresh_evaluate(reader, n=fresh, fitness=fitness)
         finally:
             reader.close(None)
         best = results[0] if results else None
-    write_results(evo, out, best)
+    write_results(evo, out, best, named)
     return open_run(out)

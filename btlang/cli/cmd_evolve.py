@@ -10,7 +10,9 @@ by that fresh fitness, as the robot runs it; the EA fittest with ``--fresh 0``) 
 ``DIR/best.reduced.bt`` (its reduction). Every fitness printed is labelled "EA" (the EA's own
 figure) or "fresh". Ctrl-C stops after the generation in progress (press twice to abandon it)
 and still runs the fresh evaluation (Ctrl-C again skips it: best.bt is then the EA fittest);
-``btc evolve --resume DIR`` continues exactly where the run stopped. Defaults are the
+``btc evolve --resume DIR`` continues exactly where the run stopped (not a run that
+``btlang.evolve(..., fitness=f)`` evolved for a Python fitness: the store cannot hold the
+function, and that is refused in one line). Defaults are the
 paper's; see ``docs/evolution.md``. ``--model FILE`` changes the simulated robots, arena,
 controller and physics for the whole run (saved in the checkpoint and reused by ``--resume``).
 
@@ -184,6 +186,16 @@ def _open_link(network: dict | None) -> ZmqTransport | None:
     return open_transport(network, -1, "evolve")
 
 
+def refuse_custom_fitness(config: dict, out: Path) -> None:
+    """A run evolved for a Python fitness function (``btlang.evolve(..., fitness=f)``: its store's
+    config names it, ``custom: module.qualname``) cannot be resumed here: the store cannot hold the
+    function, and another fitness would make the rest of the run a different experiment."""
+    named = config.get("fitness")
+    if named is not None:
+        raise BtlangError(f"{out}: evolved for a Python fitness function ({str(named)[:80]}), which the "
+                          "run store names but cannot hold, so btc evolve cannot resume it")
+
+
 def _progress_line(evo: Evolution, summary: GenerationSummary) -> str:
     total = evo.config.total_generations
     bests = summary.best
@@ -275,6 +287,7 @@ def run(args: argparse.Namespace) -> int:
         link = None
         evaluate = None
         try:
+            refuse_custom_fitness(store.config, out)
             engine = engine_settings(args, store.config.get("engine"), resuming=True,
                                      islands=EAConfig.from_dict(store.config).islands)
             link = _open_link(network)  # before the simulator compiles: broadcasts queue meanwhile

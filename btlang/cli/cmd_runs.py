@@ -164,6 +164,9 @@ def cmd_show(args: argparse.Namespace) -> int:
             print("config:")
             for key, value in sorted(info["config"].items()):
                 print(f"  {key} = {json.dumps(value)}")
+            if info["config"].get("fitness") is not None:
+                print(f"fitness: {_fmt(info['config']['fitness'])[:120]} (a Python function: the EA and "
+                      "fresh figures of this run are its numbers; the real swarm's f_real is the paper's)")
             hosts = {i["island"]: i["host"] for i in store.islands()}
             migrants: dict[tuple[int, int], int] = {}
             for m in store.migrations(args.island):
@@ -197,6 +200,16 @@ def _indent(text: str) -> str:
     return "\n".join("  " + line for line in text.splitlines())
 
 
+def _refuse_custom_fresh(store: RunStore) -> None:
+    """A run evolved for a Python fitness function is evaluated afresh with that function
+    (``btlang.evolve``); ranking it here by f_raw would mix two fitnesses in its store."""
+    named = store.config.get("fitness")
+    if named is not None:
+        raise BtlangError(f"{store.directory}: evolved for a Python fitness function ({str(named)[:80]}), "
+                          "which the run store cannot hold; --fresh would rank its candidates by f_raw "
+                          "instead (measure a tree with btc sim)")
+
+
 def cmd_best(args: argparse.Namespace) -> int:
     from btlang.ast import with_prefix
     from btlang.evolution import fresh as fr
@@ -213,6 +226,7 @@ def cmd_best(args: argparse.Namespace) -> int:
         if args.island is None and args.generation is None:
             for s in stores:
                 if args.fresh is not None:
+                    _refuse_custom_fresh(s)
                     results += fr.fresh_evaluate(s, n=args.fresh, start=args.start)
                 else:
                     results += fr.stored(s)

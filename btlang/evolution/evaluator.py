@@ -9,6 +9,11 @@ once and shared through ``tree_of_sim``). The in-process driver passes ALL islan
 trees in one call, so one generation is one simulator launch (or a few, when more
 simulations are asked for than ``max_sims``). The simulator's robot, arena, controller
 and physics numbers are those of ``config.simulation()`` (the run's model applied).
+
+With ``fitness`` (a function of one ``btlang.evolution.episode.Episode``, ``btlang.evolve(...,
+fitness=f)``) the batch runs tick by tick, recorded (``Simulator.run_recorded``: the same
+simulations, bit for bit), and each simulation's fitness is ``f(episode)`` instead of f_evo.
+Without it nothing of this is done: the default path is one launch per batch, as before.
 """
 
 from __future__ import annotations
@@ -21,9 +26,10 @@ import numpy as np
 
 from btlang.ast import Node, node_count, with_prefix
 from btlang.evolution.config import EAConfig
+from btlang.evolution.episode import Fitness, episodes, score
 
 if TYPE_CHECKING:
-    from runtime.simulator import Simulator
+    from runtime.simulator import Recording, Simulator
 
 
 def batches(trees: list[Node], max_sims: int, max_trees: int) -> Iterator[tuple[int, int]]:
@@ -52,11 +58,12 @@ def run_simulator(config: EAConfig, max_sims: int, start: str) -> Simulator:
 
 
 class SimulatorEvaluator:
-    def __init__(self, config: EAConfig, max_sims: int):
+    def __init__(self, config: EAConfig, max_sims: int, fitness: Fitness | None = None):
         self.config = config
         self.max_sims = int(max_sims)
         self.simulator = run_simulator(config, self.max_sims, config.start)
         self.budget = config.derating_budget
+        self.fitness = fitness  # None: the paper's f_evo
         self.simulations = 0  # simulations run so far
         self.seconds = 0.0  # wall time spent in the simulator
 
@@ -78,6 +85,8 @@ class SimulatorEvaluator:
         unique: dict[Node, int] = {}
         tree_of_sim = np.array([unique.setdefault(t, len(unique)) for t in trees], dtype=np.int32)
         full = [with_prefix(t) for t in unique]
+        if self.fitness is not None:
+            return self._scored(trees, full, tree_of_sim, scenarios, self.fitness)
         start = time.perf_counter()
         result = self.simulator.evaluate(full, tree_of_sim, scenarios, self.config.seed)
         self.seconds += time.perf_counter() - start
@@ -85,3 +94,20 @@ class SimulatorEvaluator:
         counts = np.array([node_count(t) for t in trees], dtype=np.float64)
         f_evo = evo_fitness(result.f_raw, result.sum_dx, counts, self.budget)
         return np.asarray(f_evo, dtype=np.float64)
+
+    def _scored(self, trees: list[Node], full: list[Node], tree_of_sim: np.ndarray, scenarios: np.ndarray,
+                fitness: Fitness) -> np.ndarray:
+        """``fitness`` of each simulation of the batch, from its recorded run."""
+        start = time.perf_counter()
+        recording = recorded_run(self.simulator, full, tree_of_sim, scenarios, self.config.seed)
+        self.seconds += time.perf_counter() - start
+        self.simulations += len(trees)
+        return score(fitness, episodes(recording, trees, self.simulator.config, self.budget))
+
+
+def recorded_run(simulator: Simulator, full: list[Node], tree_of_sim: np.ndarray, scenarios: np.ndarray,
+                 seed: int) -> Recording:
+    """``simulator.evaluate``'s simulations, recorded tick by tick (``Simulator.run_recorded``)."""
+    simulator.reset(scenarios, seed)
+    simulator.load(full, tree_of_sim)
+    return simulator.run_recorded(simulator.config.ticks)

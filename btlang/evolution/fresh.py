@@ -20,7 +20,9 @@ interval and the start distribution. This module computes it for a run's candida
   ``random`` by default (``left``: the in-swarm protocol, x < -0.6 m);
 - **fitness**: ``f_raw`` of the tree under the fixed prefix ``(sel avoiding EVOLVED)``
   (no size derating), mean, sample std and the t-interval half-width
-  (``btlang.stats.mean_ci95``);
+  (``btlang.stats.mean_ci95``); a run evolved with a fitness function of its own
+  (``btlang.evolve(..., fitness=f)``) is evaluated with it instead: ``f(episode)`` of each
+  simulation (``fitness=`` here; ``btlang.evolution.episode``);
 - all candidates' ``n`` scenarios go through ONE ``Simulator`` in batches of its
   ``max_sims`` (the EA's ``batch``, so ``btc evolve`` reuses its compiled module);
 - **racing**: a run can have a thousand candidates (the paper's defaults: 9 x 64 elites and
@@ -43,6 +45,7 @@ import numpy as np
 from btlang.ast import Node, with_prefix
 from btlang.errors import BtlangError
 from btlang.evolution.config import EAConfig
+from btlang.evolution.episode import Fitness, episodes, score
 from btlang.evolution.individual import lower_confidence
 from btlang.rng import hash_key
 from btlang.stats import mean_ci95
@@ -148,9 +151,11 @@ def candidates(store: RunStore, config: EAConfig) -> list[Candidate]:
     return out
 
 
-def simulator_simulate(config: EAConfig, start: str = "random", max_sims: int | None = None) -> Simulate:
-    """``simulate`` on one ``Simulator`` with the run's settings (f_raw of prefixed trees)."""
-    from btlang.evolution.evaluator import batches, run_simulator
+def simulator_simulate(config: EAConfig, start: str = "random", max_sims: int | None = None,
+                       fitness: Fitness | None = None) -> Simulate:
+    """``simulate`` on one ``Simulator`` with the run's settings: f_raw of prefixed trees, or
+    ``fitness(episode)`` of each simulation when a fitness function is given."""
+    from btlang.evolution.evaluator import batches, recorded_run, run_simulator
 
     cap = int(max_sims or config.batch)
     simulator = run_simulator(config, cap, start)  # as the EA's evaluator: one compiled module
@@ -164,9 +169,13 @@ def simulator_simulate(config: EAConfig, start: str = "random", max_sims: int | 
             part = tree_of_sim[lo:hi]
             used = sorted(set(part.tolist()))
             local = {u: k for k, u in enumerate(used)}
-            res = simulator.evaluate([full[u] for u in used], np.array([local[u] for u in part], np.int32),
-                                     scenarios[lo:hi], seed)
-            out[lo:hi] = res.f_raw
+            loaded, tos = [full[u] for u in used], np.array([local[u] for u in part], np.int32)
+            if fitness is None:
+                out[lo:hi] = simulator.evaluate(loaded, tos, scenarios[lo:hi], seed).f_raw
+            else:
+                recording = recorded_run(simulator, loaded, tos, scenarios[lo:hi], seed)
+                out[lo:hi] = score(fitness, episodes(recording, trees[lo:hi], simulator.config,
+                                                     config.derating_budget))
         return out
 
     return simulate
@@ -201,9 +210,12 @@ def evaluate_candidates(cands: list[Candidate], config: EAConfig, n: int = DEFAU
 
 def fresh_evaluate(store: RunStore, config: EAConfig | None = None, n: int = DEFAULT_N, *,
                    start: str = "random", simulate: Simulate | None = None, record: bool = True,
-                   finalists: int = FINALISTS, screen: int = SCREEN) -> list[FreshResult]:
+                   finalists: int = FINALISTS, screen: int = SCREEN,
+                   fitness: Fitness | None = None) -> list[FreshResult]:
     """Evaluate the run's candidates afresh and (``record``) store them; returns the results of
-    the full evaluation, best fresh mean first. ``config`` defaults to the store's.
+    the full evaluation, best fresh mean first. ``config`` defaults to the store's. ``fitness``:
+    the run's own fitness function (``btlang.evolve(..., fitness=f)``), scoring each simulation
+    instead of f_raw (ignored when ``simulate`` is given).
 
     Racing: with more than ``finalists`` candidates, every candidate is first screened on
     ``screen`` scenarios of their own (ids n .. n+screen-1, disjoint from the full evaluation's),
@@ -212,6 +224,8 @@ def fresh_evaluate(store: RunStore, config: EAConfig | None = None, n: int = DEF
     are stored; the full one is the newest."""
     config = config or EAConfig.from_dict(store.config)
     cands = candidates(store, config)
+    if fitness is not None and simulate is None:
+        simulate = simulator_simulate(config, start, fitness=fitness)
     if len(cands) > finalists and n > screen:
         simulate = simulate or simulator_simulate(config, start)
         trial = evaluate_candidates(cands, config, screen, start=start, simulate=simulate, first=n)

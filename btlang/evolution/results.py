@@ -18,36 +18,39 @@ from btlang.parser import parse, to_text
 from btlang.reducer import reduce_tree
 
 
-def _header(ind: Individual, what: str) -> str:
-    return (f"; {what}: individual {ind.id} ({ind.operator}), EA fitness (mean of {ind.n_evals} EA "
+def _header(ind: Individual, what: str, fitness: str | None = None) -> str:
+    figure = "" if fitness is None else f"{fitness}, "
+    return (f"; {what}: individual {ind.id} ({ind.operator}), EA fitness ({figure}mean of {ind.n_evals} EA "
             f"evaluations) {ind.mean:.4f}, 95% lower bound {ind.lcb95:.4f}; no fresh evaluation\n")
 
 
-def _fresh_header(r: FreshResult, what: str) -> str:
+def _fresh_header(r: FreshResult, what: str, fitness: str | None = None) -> str:
     ea = "-" if r.ea_fitness is None else f"{r.ea_fitness:.4f}"
-    return (f"; {what}: individual {r.id} ({r.source}), best by fresh fitness: mean f_raw {r.mean:+.4f} "
+    figure = "f_raw" if fitness is None else f"fitness ({fitness})"
+    return (f"; {what}: individual {r.id} ({r.source}), best by fresh fitness: mean {figure} {r.mean:+.4f} "
             f"± {r.ci95:.4f} (95%) over {r.n} held-out runs, seed {r.seed}, start {r.start}, "
             f"{r.robots} robots x {r.seconds:g} s, {r.profile}\n"
             f"; EA fitness (the EA's own figure, not the controller's fitness): {ea} "
             f"over {r.ea_n_evals} EA evaluations\n")
 
 
-def write_results(evo: Evolution, out: Path,
-                  fresh: FreshResult | None = None) -> tuple[Individual, Path, Path, str]:
+def write_results(evo: Evolution, out: Path, fresh: FreshResult | None = None,
+                  fitness: str | None = None) -> tuple[Individual, Path, Path, str]:
     """DIR/best.bt and DIR/best.reduced.bt; returns (EA fittest, paths, how it was reduced).
     ``fresh``: the best ``FreshResult`` (btlang.evolution.fresh); its tree is written then,
-    else the EA's fittest (highest 95% lower bound)."""
+    else the EA's fittest (highest 95% lower bound). ``fitness``: the run store's name of a
+    fitness function of the run's own (``custom: module.qualname``), which the header names."""
     best = evo.fittest()
     if fresh is not None:
         full = with_prefix(parse(fresh.tree, f"<individual {fresh.id}>"))
 
         def header(what: str) -> str:
-            return _fresh_header(fresh, what)
+            return _fresh_header(fresh, what, fitness)
     else:
         full = with_prefix(best.tree)
 
         def header(what: str) -> str:
-            return _header(best, what)
+            return _header(best, what, fitness)
     best_path, reduced_path = out / "best.bt", out / "best.reduced.bt"
     write_atomic(best_path, header("best") + to_text(full) + "\n")
     how = "reduced by btlang.reducer"

@@ -46,6 +46,7 @@ from btlang.evolution.transport import Transport
 from btlang.files import atomic_write
 
 if TYPE_CHECKING:
+    from btlang.evolution.episode import Fitness
     from btlang.evolution.store import RunStore
 
 CHECKPOINT = "checkpoint.json"
@@ -398,12 +399,13 @@ def checked_network(network: object) -> dict | None:
     return {"bind": bind, "peers": list(peers), "pace": float(pace), "keys": keys} if ok else None
 
 
-def default_evaluator(config: EAConfig) -> Evaluate:
-    """The swarm simulator, sized for one generation of every island of ``config`` at once."""
+def default_evaluator(config: EAConfig, fitness: Fitness | None = None) -> Evaluate:
+    """The swarm simulator, sized for one generation of every island of ``config`` at once;
+    ``fitness``: a function of each simulation's ``Episode`` replacing f_evo (None: the paper's)."""
     try:
         from btlang.evolution.evaluator import SimulatorEvaluator
 
-        return SimulatorEvaluator(config, max_sims=config.batch)
+        return SimulatorEvaluator(config, max_sims=config.batch, fitness=fitness)
     except ModuleNotFoundError as e:
         if e.name and e.name.startswith("runtime"):
             raise BtlangError(f"the swarm simulator is not available ({e.name} is missing)") from None
