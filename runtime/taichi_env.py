@@ -22,6 +22,7 @@ from btlang.codegen.module import cache_dir
 from btlang.errors import BtlangError
 
 _ARCH: str | None = None
+_SAVED = "saved"  # _ARCH once save_cache has ended Taichi in this process
 ARCHES = ("cpu", "cuda", "vulkan")  # Taichi backends btlang runs on (docs/runtime.md, "Where it runs")
 
 
@@ -39,6 +40,8 @@ def ensure_init(arch: str = "cpu", cpu_threads: int | None = None) -> None:
     global _ARCH
     if arch not in ARCHES:
         raise BtlangError(f"unknown arch {arch!r} (choose from {', '.join(ARCHES)})")
+    if _ARCH == _SAVED:
+        raise BtlangError("Taichi was ended in this process (runtime.taichi_env.save_cache); start a new one")
     if _ARCH is not None:
         if _ARCH != arch:
             raise BtlangError(f"Taichi already runs on {_ARCH} in this process; start a new one for {arch}")
@@ -46,6 +49,21 @@ def ensure_init(arch: str = "cpu", cpu_threads: int | None = None) -> None:
     with contextlib.redirect_stdout(sys.stderr):  # Taichi's banners must not pollute --json output
         _init(arch, cpu_threads)
     _ARCH = arch
+
+
+def save_cache() -> None:
+    """Write what this process compiled to Taichi's offline cache now, and end Taichi here.
+
+    Taichi writes its cache only when its program ends (at exit, or ``ti.reset``), so a process
+    that is killed (as Ray stops its workers) loses what it compiled. After this, Taichi cannot be
+    used in this process again (``ensure_init`` refuses): call it when the process is done."""
+    global _ARCH
+    if _ARCH is None or _ARCH == _SAVED:
+        return
+    import taichi as ti
+
+    ti.reset()
+    _ARCH = _SAVED
 
 
 def _init(arch: str, cpu_threads: int | None) -> None:

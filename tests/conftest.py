@@ -1,28 +1,57 @@
 """Shared test set-up.
 
+The suite runs one test process per core (pytest-xdist, ``-n auto`` in pyproject.toml, at most
+``MAX_WORKERS``), each file's tests together in one process, and every Taichi in it (the test
+processes, the ``btc`` processes they start, Ray's workers) single-threaded
+(``BTLANG_CPU_THREADS=1``): compiling is single-threaded anyway, so two processes keep two cores
+busy where one two-threaded process left one idle, and one thread count means one Taichi
+offline-cache entry per module for all of them (the thread count is part of its key). Tests that
+start a local Ray are one group (``xdist_group("ray")``), run in one process one after
+another, and hold a lock while they run (``ray_alone``): they count Ray's processes.
+
 Under mutmut (``make mutate``, docs/testing.md) every mutated function is called through a
 trampoline, which triples the stack depth of the parser's recursive descent: the 200-level
 nesting tests would overflow Python's default recursion limit there, and only there.
 """
 
+import fcntl
 import os
 import sys
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
 
+os.environ.setdefault("BTLANG_CPU_THREADS", "1")
 if "MUTANT_UNDER_TEST" in os.environ:
     sys.setrecursionlimit(20_000)
 
 
 import pytest  # noqa: E402
 
+MAX_WORKERS = 4  # more test processes than this only wait on each other's subprocesses and disks
 
-@pytest.fixture(scope="session")
-def real_swarm_run(tmp_path_factory):
-    """One small `btc evolve` run with the real swarm on (about a dozen segments, each with its
-    trajectory log), shared by the analysis tests; tests that change a run work on a copy."""
-    from btlang.cli.main import main
 
-    out = tmp_path_factory.mktemp("real_swarm") / "run"
-    assert main(["evolve", "--islands", "2", "--pop", "16", "--seconds", "10", "--robots", "4",
-                 "--generations", "20", "--swap-every", "20", "--out", str(out), "--quiet",
-                 "--fresh", "0"]) == 0
-    return out
+def pytest_xdist_auto_num_workers(config) -> int:
+    return max(1, min(MAX_WORKERS, len(os.sched_getaffinity(0))))
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(items) -> None:
+    """``--dist loadgroup`` (pyproject.toml): a test's group is its file, so a file's tests (and
+    its module fixtures) stay in one process, unless the test names its group: every test that
+    starts a local Ray is in group ``ray``, which runs in one process, one test after another."""
+    for item in items:
+        if item.get_closest_marker("xdist_group") is None:
+            item.add_marker(pytest.mark.xdist_group(item.path.stem))
+
+
+@pytest.fixture
+def ray_alone() -> Iterator[None]:
+    """Hold the machine's Ray test lock for this test: no other test process (of this session or
+    another one on this machine) runs a local Ray meanwhile."""
+    with open(Path(tempfile.gettempdir()) / "btlang-tests-ray.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)

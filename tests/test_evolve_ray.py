@@ -10,9 +10,13 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from runwatch import generations, processes, ray_processes, recorded, wait_for, wait_until_ray_is_gone
 
 from btlang.cli.main import main
+
+# one local Ray at a time, these tests in one process (tests/conftest.py)
+pytestmark = [pytest.mark.usefixtures("ray_alone"), pytest.mark.xdist_group("ray")]
 
 SETTINGS = ["--islands", "2", "--pop", "16", "--generations", "8", "--seconds", "5", "--robots", "4",
             "--swap-every", "12", "--fresh", "8", "--seed", "11", "--quiet"]

@@ -92,6 +92,8 @@ def test_an_interrupted_experiment_resumes_to_the_same_results(reference, tmp_pa
     assert table(out) == table(reference)
 
 
+@pytest.mark.usefixtures("ray_alone")
+@pytest.mark.xdist_group("ray")  # with the other Ray tests (tests/conftest.py)
 def test_on_ray_the_results_are_the_same_and_a_killed_worker_costs_no_recorded_work(reference, tmp_path):
     before = ray_processes()
     out = tmp_path / "ray"

@@ -7,11 +7,15 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 from runwatch import ray_processes, wait_until_ray_is_gone
 
 import btlang.analysis.perturb as perturb
 from btlang.parser import parse_file
 from runtime.config import SimConfig
+
+# one local Ray at a time, these tests in one process (tests/conftest.py)
+pytestmark = [pytest.mark.usefixtures("ray_alone"), pytest.mark.xdist_group("ray")]
 
 TREE = Path(__file__).resolve().parent.parent / "examples" / "806768.bt"
 

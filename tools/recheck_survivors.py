@@ -87,7 +87,8 @@ def check(name: str, timeout: float) -> tuple[str, str, float]:
     commands = [pytest_command(name)]
     quick = next((v for k, v in QUICK.items() if name.startswith(k)), None)
     if quick is not None:
-        base = [sys.executable, "-m", "pytest", "-p", "no:cacheprovider", "-p", "no:randomly", "-q", "-x"]
+        base = [sys.executable, "-m", "pytest", "-p", "no:cacheprovider", "-p", "no:randomly", "-n", "0",
+                "-q", "-x"]
         commands.insert(0, [*base, quick[0], "-k", quick[1]])
     try:
         for command in commands:

@@ -31,6 +31,7 @@ from btlang.evolution.experiment import Plan, run_directory
 RETRIES = 5
 POLL_S = 1.0
 PROBE_S = 5.0  # how long an --address may take to answer a TCP connect
+SAVE_S = 30.0  # how long closing waits for the actors to save their compiled simulators
 WORKER_ENV = {"BTLANG_CPU_THREADS": "1", "RAY_DEDUP_LOGS": "0"}
 
 
@@ -93,7 +94,9 @@ def _task() -> Any:
     module does not import Ray)."""
     import ray
 
-    @ray.remote(num_cpus=1, max_retries=RETRIES, retry_exceptions=False)
+    # max_calls=1: the worker process ends with its run, normally, so that Taichi writes what it
+    # compiled to the offline cache, for the next run's worker (a worker Ray stops loses it)
+    @ray.remote(num_cpus=1, max_retries=RETRIES, retry_exceptions=False, max_calls=1)
     def run_task(config: dict, directory: str, fresh: int) -> str:
         from btlang.evolution.config import EAConfig
         from btlang.evolution.experiment import run_one
@@ -156,6 +159,12 @@ def _actor_class() -> Any:
         def __call__(self, trees: list, scenarios: Any) -> Any:
             return self.evaluate(trees, scenarios)
 
+        def save_compiled(self) -> None:
+            """Write the compiled simulator to Taichi's offline cache (the actor is done then)."""
+            from runtime.taichi_env import save_cache
+
+            save_cache()
+
     return IslandEvaluator.options(runtime_env={"env_vars": WORKER_ENV})  # type: ignore[attr-defined]
 
 
@@ -209,8 +218,12 @@ class RayEvaluator:
         return np.concatenate(parts).astype(np.float64)
 
     def close(self) -> None:
+        """Stop the actors, each saving its compiled simulator first (a later run or --resume
+        then loads it from Taichi's offline cache), and Ray."""
         import ray
 
+        saving = [a.save_compiled.remote() for a in self.actors]
+        ray.wait(saving, num_returns=len(saving), timeout=SAVE_S)
         for a in self.actors:
             ray.kill(a)
         self.actors = []
