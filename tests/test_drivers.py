@@ -3,6 +3,7 @@ takes ``--help``, runs at its tiny size, and writes what the API computes for th
 
 import ast
 import csv
+import importlib.util
 import json
 import subprocess
 import sys
@@ -107,6 +108,27 @@ def test_paper_experiment_prints_table2_beside_the_papers_and_saves_figure2(tmp_
     assert other.returncode == 1
     assert other.stderr.splitlines()[-1].startswith(
         f"paper_experiment: error: {out}: holds another experiment (seed 0 there, 7 asked)")
+
+
+def script_module(name: str):
+    spec = importlib.util.spec_from_file_location(name, DRIVERS / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_paper_experiment_runs_minutes_by_default_and_the_papers_size_on_request():
+    driver = script_module("paper_experiment")
+    settings = {"small": (3, 64, 2, 32), "paper": (20, 256, 9, 256)}  # runs, fresh, islands, pop
+    for argv, size in (([], "small"), (["--size", "paper"], "paper"), (["--size", "small"], "small")):
+        args = driver.arguments(argv)
+        c = driver.config(args)
+        assert (args.runs, args.fresh, c.islands, c.pop) == settings[size]
+        # every other setting is the paper's: nine robots, 60-s evaluations, 79 generations, 7 segments
+        paper = (c.robots, c.seconds, c.total_generations, c.swap_every, c.real_swarm)
+        assert paper == (9, 60.0, 79, 120.0, True)
+    args = driver.arguments(["--size", "paper", "--runs", "5", "--fresh", "32"])
+    assert (args.runs, args.fresh, driver.config(args).islands) == (5, 32, 9)
 
 
 def test_custom_fitness_evolves_for_its_cooperative_objective_and_reports_the_champion(tmp_path):

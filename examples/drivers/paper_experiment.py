@@ -1,23 +1,29 @@
 """Run the paper's experiment (N independent runs of the island-model EA) and print its Table 2
 beside the paper's.
 
-    python examples/drivers/paper_experiment.py [--runs 20] [--seed 0] [--fresh 256]
-                                                [--out runs/paper-experiment] [--figure PNG]
-                                                [--engine local|ray] [--address HOST:PORT]
-                                                [--tiny]
+    python examples/drivers/paper_experiment.py [--size small|paper] [--runs N] [--seed 0]
+                                                [--fresh N] [--out runs/paper-experiment]
+                                                [--figure PNG] [--engine local|ray]
+                                                [--address HOST:PORT] [--tiny]
 
-``btlang.experiment`` with btlang's default EA (``btlang.EAConfig.preset("default")``: nine
-islands of 256, 16 minutes of experiment time, the in-swarm "real" experiment loading each
-island's fittest every 2 minutes), run k with seed SEED + k - 1 in ``OUT/run-KK``: what ``btc
-experiment --runs 20 --out OUT`` runs, and ``btc experiment --resume OUT`` (or this script again
-with the same settings) continues it. Then Table 2: per run f_EA (the EA's own fitness at the
-last generation), f_real k (the real swarm's fitness in segment k) and the champion's fresh
-fitness on ``--fresh`` held-out scenarios; their mean and σ; and the paper's mean and σ under
-them. Figure 2 goes to ``--figure`` (default ``OUT/figure2.png``). The default size is the
-paper's: 20 runs, hours on a workstation (``--engine ray`` runs them as Ray tasks on this
-machine's cores, or with ``--address`` on a cluster). ``--tiny`` (what the tests run): 2 runs of
-2 islands of 16, 3 generations of 4 robots for 5 s, a real-swarm load every 12 s, 8 fresh
-scenarios: a few seconds. Uses only ``btlang.__all__`` (docs/api.md).
+``btlang.experiment`` with btlang's default EA (``btlang.EAConfig.preset("default")``: 16
+minutes of experiment time, 79 generations, the in-swarm "real" experiment loading each
+island's fittest every 2 minutes: seven segments, as the paper's Table 2), run k with seed
+SEED + k - 1 in ``OUT/run-KK``: what ``btc experiment --runs N --out OUT`` runs, and ``btc
+experiment --resume OUT`` (or this script again with the same settings) continues it. Then
+Table 2: per run f_EA (the EA's own fitness at the last generation), f_real k (the real swarm's
+fitness in segment k) and the champion's fresh fitness on ``--fresh`` held-out scenarios; their
+mean and σ; and the paper's mean and σ under them. Figure 2 goes to ``--figure`` (default
+``OUT/figure2.png``).
+
+Sizes: ``--size small`` (default) is 3 runs of 2 islands of 32, every other setting the paper's
+(nine robots, 60-s evaluations, 79 generations, seven real-swarm segments), 64 fresh scenarios:
+about 3 minutes on two cores (53 s a run on the 2-core VM). ``--size paper`` is the paper's: 20
+runs of btlang's default islands (nine of 256), 256 fresh scenarios: hours on a workstation
+(``--engine ray`` runs them as Ray tasks on this machine's cores, or with ``--address`` on a
+cluster). ``--runs`` and ``--fresh`` override the size's. ``--tiny`` (what the tests run): 2
+runs of 2 islands of 16, 3 generations of 4 robots for 5 s, a real-swarm load every 12 s, 8
+fresh scenarios: seconds. Uses only ``btlang.__all__`` (docs/api.md).
 """
 
 from __future__ import annotations
@@ -34,16 +40,22 @@ PAPER = {
     "mean": {"f_EA": 0.205, "f_real": [0.004, 0.003, 0.046, 0.060, 0.061, 0.033, 0.085]},
     "σ": {"f_EA": 0.037, "f_real": [0.053, 0.062, 0.084, 0.066, 0.054, 0.076, 0.113]},
 }
+# Each size: (runs, fresh scenarios, EAConfig settings over the default preset)
+SIZES = {"small": (3, 64, dict(islands=2, pop=32, elite=8, migrants=8)), "paper": (20, 256, {})}
 TINY = dict(islands=2, pop=16, elite=4, migrants=8, generations=3, robots=4, seconds=5.0, swap_every=12.0)
 
 
 def arguments(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--runs", type=int, default=20, help="independent runs (default 20, the paper's)")
+    p.add_argument("--size", choices=list(SIZES), default="small",
+                   help="small: 3 runs of 2 islands of 32, minutes (default); paper: 20 runs of 9 x 256, "
+                        "hours")
+    p.add_argument("--runs", type=int, help="independent runs (default: the size's, 3 or 20)")
     p.add_argument("--seed", type=int, default=0, help="run 1's seed; run k has SEED + k - 1 (default 0)")
-    p.add_argument("--fresh", type=int, default=256,
-                   help="held-out scenarios per candidate in each run's fresh evaluation (default 256)")
+    p.add_argument("--fresh", type=int,
+                   help="held-out scenarios per candidate in each run's fresh evaluation (default: the "
+                        "size's, 64 or 256)")
     p.add_argument("--out", default="runs/paper-experiment", help="the experiment folder")
     p.add_argument("--figure", help="Figure 2, .png or .svg (default OUT/figure2.png)")
     p.add_argument("--engine", choices=["local", "ray"], default="local",
@@ -51,13 +63,15 @@ def arguments(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--address", help="with --engine ray: the Ray cluster to join (HOST:PORT)")
     p.add_argument("--tiny", action="store_true", help="a tiny experiment (for tests)")
     args = p.parse_args(argv)
-    if args.tiny:
-        args.runs, args.fresh = 2, 8
+    runs, fresh, _ = (2, 8, None) if args.tiny else SIZES[args.size]
+    args.runs = runs if args.runs is None else args.runs
+    args.fresh = fresh if args.fresh is None else args.fresh
     return args
 
 
 def config(args: argparse.Namespace) -> btlang.EAConfig:
-    return btlang.EAConfig.preset("default", seed=args.seed, **(TINY if args.tiny else {}))
+    settings = TINY if args.tiny else SIZES[args.size][2]
+    return btlang.EAConfig.preset("default", seed=args.seed, **settings)
 
 
 def progress(total: int, runs: int):
