@@ -42,6 +42,7 @@ from btlang.cli.evolution_options import (
     DEFAULTS,
     add_keys_option,
     add_population_options,
+    add_real_swarm_options,
     base_config,
     flag_values,
     hostname,
@@ -71,12 +72,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="number this process's islands N..N+islands-1 (default 0); with --peer, give "
                         "each machine its own range so island numbers and ids stay unique")
     add_population_options(p, per=" per island")
-    p.add_argument("--swap-every", type=float,
-                   help=f"experiment seconds between real-swarm loads (default {d.swap_every:g})")
-    real = p.add_mutually_exclusive_group()
-    real.add_argument("--real-swarm", dest="real_swarm", action="store_true", default=None,
-                      help="run the in-swarm experiment's real swarm (default)")
-    real.add_argument("--no-real-swarm", dest="real_swarm", action="store_false", help="skip the real swarm")
+    add_real_swarm_options(p, "the in-swarm experiment's")
     p.add_argument("--bind", metavar="ADDR",
                    help="join islands on other machines: publish this process's broadcasts on ADDR, "
                         "e.g. tcp://*:5701 (kept for --resume)")

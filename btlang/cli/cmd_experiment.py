@@ -22,6 +22,7 @@ from btlang.cli.evolution_options import (
     DEFAULTS,
     Stopper,
     add_population_options,
+    add_real_swarm_options,
     base_config,
     flag_values,
     population_overrides,
@@ -46,12 +47,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--runs", type=int, help=f"independent runs (default {RUNS}, as the paper's Table 2)")
     p.add_argument("--islands", type=int, help=f"islands per run (default {d.islands})")
     add_population_options(p, per=" per island")
-    p.add_argument("--swap-every", type=float,
-                   help=f"experiment seconds between real-swarm loads (default {d.swap_every:g})")
-    real = p.add_mutually_exclusive_group()
-    real.add_argument("--real-swarm", dest="real_swarm", action="store_true", default=None,
-                      help="run each run's real swarm (default)")
-    real.add_argument("--no-real-swarm", dest="real_swarm", action="store_false", help="skip the real swarm")
+    add_real_swarm_options(p, "each run's")
     p.add_argument("--fresh", type=int, metavar="N",
                    help="held-out scenarios per candidate in each run's fresh evaluation "
                         f"(default {FRESH}; 0: skip)")

@@ -28,6 +28,17 @@ if TYPE_CHECKING:
 DEFAULTS = EAConfig.preset("default")
 
 
+def add_real_swarm_options(p: argparse.ArgumentParser, whose: str) -> None:
+    """--swap-every and --real-swarm | --no-real-swarm (``whose``: "the in-swarm experiment's",
+    "each run's")."""
+    p.add_argument("--swap-every", type=float,
+                   help=f"experiment seconds between real-swarm loads (default {DEFAULTS.swap_every:g})")
+    real = p.add_mutually_exclusive_group()
+    real.add_argument("--real-swarm", dest="real_swarm", action="store_true", default=None,
+                      help=f"run {whose} real swarm (default)")
+    real.add_argument("--no-real-swarm", dest="real_swarm", action="store_false", help="skip the real swarm")
+
+
 def add_population_options(p: argparse.ArgumentParser, per: str = "") -> None:
     """--pop, --elite, --generations | --minutes, and the evaluation settings."""
     d = DEFAULTS
