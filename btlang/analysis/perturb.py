@@ -5,11 +5,15 @@ N((0, 0, 0), diag(σx, σy, σθ)²) (the paper: σ = 0.2 m, 0.2 m, 1.5 rad), an
 is drawn again while any robot overlaps another robot, the frisbee or a wall. Every valid
 configuration is simulated for a short run (the paper: two robots, 8 s, 100 000 runs per tree)
 and its fitness set against the mean starting distance of the robots from the frisbee's centre.
+
+``study`` runs a whole study (every tree from the same starts) and returns a ``Study``: its
+table (``rows``: per tree and distance bin) and its figure (``draw_study``), what ``btc perturb``
+prints and draws and ``btlang.perturb`` returns.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -134,3 +138,74 @@ def binned(distance: np.ndarray, fitness: np.ndarray, edges: np.ndarray) -> list
         rows.append({"bin": b + 1, "from_m": float(edges[b]), "to_m": float(edges[b + 1]),
                      "centre_m": float((edges[b] + edges[b + 1]) / 2), "runs": int(len(f)), **stats})
     return rows
+
+
+@dataclass(frozen=True, eq=False)
+class Study:
+    """A perturbation study: ``fitness[k]`` is f_raw of tree ``names[k]`` from each of ``starts``
+    (the same starts for every tree), ``edges`` the distance bins of the table and figure."""
+
+    names: tuple[str, ...]
+    world: SimConfig
+    starts: Starts
+    fitness: tuple[np.ndarray, ...]
+    edges: np.ndarray
+    seed: int
+    sigma: tuple[float, float, float]
+
+    @property
+    def rejected(self) -> int:
+        """Configurations drawn and rejected (a robot overlapping another, the frisbee or a wall)."""
+        return self.starts.drawn - len(self.starts.poses)
+
+    @property
+    def title(self) -> str:
+        return (f"{self.world.robots} robots, {self.world.seconds:g} s, {len(self.starts.poses)} starts "
+                f"({self.rejected} rejected), seed {self.seed}")
+
+    def rows(self) -> list[dict[str, float | int | str]]:
+        """``btc perturb``'s table: per tree and bin, the bin's range and the fitness statistics."""
+        return [{"tree": name, **row} for name, f in zip(self.names, self.fitness, strict=True)
+                for row in binned(self.starts.distance, f, self.edges)]
+
+
+def study(trees: Sequence[tuple[str, Node]], world: SimConfig, sims: int, bins: int,
+          sigma: tuple[float, float, float], seed: int, advance: Callable[[int], None] = lambda n: None,
+          engine: str = "local", address: str | None = None) -> Study:
+    """Every ``(name, tree)`` (a full tree, run as written) from the same ``sims`` starts drawn with
+    ``sigma`` under ``seed``, binned in ``bins`` equal-width distance bins."""
+    starts = draw_starts(world, sims, np.random.default_rng(seed), sigma)
+    fitness = tuple(simulate_starts(tree, world, starts, seed, advance, engine, address) for _, tree in trees)
+    return Study(tuple(name for name, _ in trees), world, starts, fitness, bin_edges(starts.distance, bins),
+                 seed, sigma)
+
+
+def draw_study(result: Study, path: str) -> None:
+    """The paper's Figure 4a for ``result``: per distance bin, a violin of each tree's fitness."""
+    from btlang.analysis.figures import COLOURS, new_figure, save_figure
+
+    edges = result.edges
+    width = (edges[1] - edges[0]) * 0.8 / len(result.names)
+    centres = (edges[:-1] + edges[1:]) / 2
+    index = np.clip(np.searchsorted(edges, result.starts.distance, side="right") - 1, 0, len(edges) - 2)
+    with new_figure(width=8.0) as (fig, ax):
+        for k, (name, fitness) in enumerate(zip(result.names, result.fitness, strict=True)):
+            data = [fitness[index == b] for b in range(len(centres))]
+            where = [c + (k - (len(result.names) - 1) / 2) * width for c in centres]
+            keep = [i for i, d in enumerate(data) if len(d) > 1]
+            if not keep:
+                continue
+            parts = ax.violinplot([data[i] for i in keep], positions=[where[i] for i in keep], widths=width,
+                                  showextrema=True, showmedians=True)
+            colour = COLOURS[k % len(COLOURS)]
+            for body in parts["bodies"]:  # type: ignore[attr-defined]
+                body.set_facecolor(colour)
+                body.set_alpha(0.4)
+            for line in ("cmins", "cmaxes", "cbars", "cmedians"):
+                parts[line].set_color(colour)
+            ax.plot([], [], color=colour, lw=6, alpha=0.5, label=name)
+        ax.set_xlabel("mean starting distance of the robots from the frisbee (m)")
+        ax.set_ylabel("fitness f (dimensionless)")
+        ax.set_title(result.title)
+        ax.legend(loc="upper right")
+        save_figure(fig, path)

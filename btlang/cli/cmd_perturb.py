@@ -40,38 +40,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_output_arguments(parser, figure="perturb.png")
 
 
-def draw(results: list[tuple[str, np.ndarray, np.ndarray]], edges: np.ndarray, title: str,
-         path: str) -> None:
-    from btlang.analysis.figures import COLOURS, new_figure, save_figure
-
-    width = (edges[1] - edges[0]) * 0.8 / len(results)
-    centres = (edges[:-1] + edges[1:]) / 2
-    with new_figure(width=8.0) as (fig, ax):
-        for k, (name, distance, fitness) in enumerate(results):
-            index = np.clip(np.searchsorted(edges, distance, side="right") - 1, 0, len(edges) - 2)
-            data = [fitness[index == b] for b in range(len(centres))]
-            where = [c + (k - (len(results) - 1) / 2) * width for c in centres]
-            keep = [i for i, d in enumerate(data) if len(d) > 1]
-            if not keep:
-                continue
-            parts = ax.violinplot([data[i] for i in keep], positions=[where[i] for i in keep], widths=width,
-                                  showextrema=True, showmedians=True)
-            colour = COLOURS[k % len(COLOURS)]
-            for body in parts["bodies"]:  # type: ignore[attr-defined]
-                body.set_facecolor(colour)
-                body.set_alpha(0.4)
-            for line in ("cmins", "cmaxes", "cbars", "cmedians"):
-                parts[line].set_color(colour)
-            ax.plot([], [], color=colour, lw=6, alpha=0.5, label=name)
-        ax.set_xlabel("mean starting distance of the robots from the frisbee (m)")
-        ax.set_ylabel("fitness f (dimensionless)")
-        ax.set_title(title)
-        ax.legend(loc="upper right")
-        save_figure(fig, path)
-
-
 def run(args: argparse.Namespace) -> int:
-    from btlang.analysis.perturb import bin_edges, binned, draw_starts, simulate_starts
+    from btlang.analysis.perturb import draw_study, study
     from btlang.analysis.progress import progress, stoppable
     from runtime.config import MAX_ROBOTS, SimConfig, load_model
 
@@ -86,18 +56,11 @@ def run(args: argparse.Namespace) -> int:
     trees = [(Path(f).stem, parse_file(f).root) for f in args.files]
     world = SimConfig(robots=args.robots, seconds=args.seconds, profile=args.profile).with_model(
         load_model(args.model) if args.model else None)
-    starts = draw_starts(world, args.sims, np.random.default_rng(args.seed), tuple(args.sigma))
-    edges = bin_edges(starts.distance, args.bins)
-    results = []
     with stoppable(), progress(args.sims * len(trees), "simulations") as advance:
-        for name, tree in trees:
-            f = simulate_starts(tree, world, starts, args.seed, advance, args.engine, args.address)
-            results.append((name, starts.distance, f))
-    rows = [{"tree": name, **r} for name, d, f in results for r in binned(d, f, edges)]
-    title = (f"{args.robots} robots, {args.seconds:g} s, {args.sims} starts "
-             f"({starts.drawn - args.sims} rejected), seed {args.seed}")
-    totals = {name: float(f.mean()) for name, _, f in results}
-    write_outputs(args, rows, COLUMNS, draw=lambda path: draw(results, edges, title, path), title=title,
-                  mean_fitness=totals, robots=args.robots, seconds=args.seconds, sims=args.sims,
-                  seed=args.seed, sigma=list(args.sigma), rejected=starts.drawn - args.sims)
+        result = study(trees, world, args.sims, args.bins, tuple(args.sigma), args.seed, advance, args.engine,
+                       args.address)
+    totals = {name: float(f.mean()) for name, f in zip(result.names, result.fitness, strict=True)}
+    write_outputs(args, result.rows(), COLUMNS, draw=lambda path: draw_study(result, path),
+                  title=result.title, mean_fitness=totals, robots=args.robots, seconds=args.seconds,
+                  sims=args.sims, seed=args.seed, sigma=list(args.sigma), rejected=result.rejected)
     return 0
