@@ -407,3 +407,17 @@ def test_tune_gives_btc_tune_result_and_its_defaults(tmp_path, capsys):
         btlang.tune(tree, world, popsize=1)  # each naming the argument rather than the flag
     with pytest.raises(btlang.UsageError, match=r"^popsize \* sims \(8 \* 4096\) must be at most 16384 "):
         btlang.tune(tree, world, popsize=8, sims=4096)
+
+
+def test_tune_refuses_a_bad_engine_or_address_before_it_simulates():
+    tree, world = btlang.load(PAPER_TREE), btlang.SimConfig(seconds=2)
+    for kwargs, error, message in [
+            ({"engine": "spark"}, btlang.UsageError, "engine must be one of 'local', 'ray', got 'spark'"),
+            ({"address": "10.0.0.1:6379"}, btlang.UsageError, "address needs engine='ray'"),
+            ({"engine": "ray", "address": 6379}, btlang.UsageError,
+             "address must be a str (HOST:PORT), got int"),
+            ({"engine": "ray", "address": "127.0.0.1:1"}, btlang.BtlangError,
+             "cannot reach the Ray cluster at 127.0.0.1:1: Connection refused")]:
+        with pytest.raises(error) as e:
+            btlang.tune(tree, world, **kwargs)
+        assert str(e.value).startswith(message)

@@ -75,8 +75,9 @@ def test_bad_arguments_name_themselves():
         (dict(sigma=(0.2, 0.2)), "sigma must be three finite numbers at least 0 (m, m, rad), got (0.2, 0.2)"),
         (dict(sigma=(0.2, -1, 1.5)),
          "sigma must be three finite numbers at least 0 (m, m, rad), got (0.2, -1, 1.5)"),
-        (dict(engine="dask"), "engine must be 'local' or 'ray', got 'dask'"),
-        (dict(address="10.0.0.1:6379"), "address needs engine='ray' and must be a str (HOST:PORT)"),
+        (dict(engine="dask"), "engine must be one of 'local', 'ray', got 'dask'"),
+        (dict(address="10.0.0.1:6379"), "address needs engine='ray'"),
+        (dict(engine="ray", address=6379), "address must be a str (HOST:PORT), got int"),
         (dict(config="world"), "config must be a SimConfig (btlang.SimConfig(...)), got str"),
     ]
     for given, message in cases:

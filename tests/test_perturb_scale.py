@@ -138,3 +138,15 @@ def test_btc_scale_end_to_end(tmp_path, capsys):
     assert data["rows"][1]["superlinear"] == (means[1] > 2 * means[0])
     assert main(["scale", "examples/806768.bt", "--robots", "0-3"]) == 2
     assert "--robots 0-3: sizes must lie in 1..16" in capsys.readouterr().err
+
+
+def test_btc_scale_refuses_an_address_without_ray_and_one_that_does_not_answer(tmp_path, capsys):
+    out = tmp_path / "s.json"
+    flags = ["scale", "examples/806768.bt", "--robots", "1,2", "--runs", "4", "--json", str(out),
+             "--no-figure"]
+    assert main([*flags, "--address", "127.0.0.1:6379"]) == 2
+    assert capsys.readouterr().err == "btc scale: error: --address needs --engine ray\n"
+    assert main([*flags, "--engine", "ray", "--address", "127.0.0.1:1"]) == 1
+    assert capsys.readouterr().err == ("btc scale: error: cannot reach the Ray cluster at 127.0.0.1:1: "
+                                       "Connection refused (is `ray start --head` running there?)\n")
+    assert list(tmp_path.iterdir()) == []

@@ -173,6 +173,17 @@ def test_bad_sizes_and_outputs_are_bad_usage(tmp_path, capsys, monkeypatch, flag
     assert list(tmp_path.iterdir()) == []
 
 
+def test_an_address_without_ray_or_one_that_does_not_answer_is_refused(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    flags = ["tune", str(PAPER), "-o", "out.bt", "--json", "t.json"]
+    assert main([*flags, "--address", "127.0.0.1:6379"]) == 2
+    assert capsys.readouterr().err == "btc tune: error: --address needs --engine ray\n"
+    assert main([*flags, "--engine", "ray", "--address", "127.0.0.1:1"]) == 1
+    assert capsys.readouterr().err == ("btc tune: error: cannot reach the Ray cluster at 127.0.0.1:1: "
+                                       "Connection refused (is `ray start --head` running there?)\n")
+    assert list(tmp_path.iterdir()) == []
+
+
 @pytest.mark.parametrize("flags", [["--nodes", "5,x"], ["--single-weight", "1.5"], ["--evals", "0"]])
 def test_bad_flag_values_are_refused_by_the_parser(tmp_path, flags):
     with pytest.raises(SystemExit) as e:

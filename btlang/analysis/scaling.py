@@ -8,18 +8,25 @@ n = 7, a plateau near f = 0.3 beyond.
 
 Every size runs in one compiled simulator, built for the largest swarm the limits allow with the
 swarm size a run-time value (``runtime.api.simulate``'s ``robot_slots``): one compile for the whole
-study (and every later one), and the same results as a simulator built for each size.
+study (and every later one), and the same results as a simulator built for each size. On Ray
+(``engine="ray"``) each size's runs are split into chunks of scenario ids, one Ray task each; a
+simulation's randomness is keyed by (seed, scenario id, robot, tick), not by its batch, so the
+chunks put back in order are the local study's f_raw, and its rows.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
+from typing import Any
 
 import numpy as np
 
 from btlang.ast import Node
 from btlang.stats import mean_ci95
 from runtime.config import MAX_ROBOTS, SimConfig
+
+RAY_CHUNK = 256  # simulations per Ray task (btc scale --engine ray)
 
 
 def parse_sizes(text: str) -> list[int]:
@@ -43,19 +50,17 @@ def parse_sizes(text: str) -> list[int]:
 
 
 def scale(tree: Node, sizes: list[int], runs: int, seed: int, world: SimConfig,
-          advance: Callable[[int], None] = lambda n: None) -> list[dict[str, float | int | bool | None]]:
+          advance: Callable[[int], None] = lambda n: None, engine: str = "local",
+          address: str | None = None) -> list[dict[str, float | int | bool | None]]:
     """One row per size: n, mean, std, ci95, the linear reference n·f(1) (when size 1 is measured)
-    and whether the mean is above it (superlinear; the intervals say how sure that is)."""
-    from dataclasses import replace
-
-    from runtime import api
-
+    and whether the mean is above it (superlinear; the intervals say how sure that is). With
+    ``engine="ray"`` each size's runs go in chunks of scenario ids as Ray tasks (a local Ray, or
+    the cluster at ``address``): the same rows. ``advance(1)`` as each size is done."""
+    fitness = _on_ray(tree, sizes, runs, seed, world, advance, address) if engine == "ray" else \
+        _here(tree, sizes, runs, seed, world, advance)
     rows: list[dict[str, float | int | bool | None]] = []
     single: float | None = None
-    for n in sizes:
-        res = api.simulate(tree, replace(world, robots=n), sims=runs, seed=seed,
-                           robot_slots=world.limits.max_robots)
-        f = np.asarray(res.f_raw, np.float64)
+    for n, f in zip(sizes, fitness, strict=True):
         mean, std, ci = mean_ci95(f)
         if n == 1:
             single = mean
@@ -63,8 +68,71 @@ def scale(tree: Node, sizes: list[int], runs: int, seed: int, world: SimConfig,
         above = None if linear is None or n == 1 else bool(mean > linear)
         rows.append({"robots": n, "mean": mean, "std": std, "ci95": ci, "linear": linear,
                      "superlinear": above})
-        advance(1)
     return rows
+
+
+def _here(tree: Node, sizes: list[int], runs: int, seed: int, world: SimConfig,
+          advance: Callable[[int], None]) -> list[np.ndarray]:
+    """f_raw of every size's runs, in this process (one compiled simulator for every size)."""
+    from runtime import api
+
+    out = []
+    for n in sizes:
+        res = api.simulate(tree, replace(world, robots=n), sims=runs, seed=seed,
+                           robot_slots=world.limits.max_robots)
+        out.append(np.asarray(res.f_raw, np.float64))
+        advance(1)
+    return out
+
+
+def _on_ray(tree: Node, sizes: list[int], runs: int, seed: int, world: SimConfig,
+            advance: Callable[[int], None], address: str | None) -> list[np.ndarray]:
+    """f_raw of every size's runs, each size's scenario ids 0..runs-1 in chunks of ``RAY_CHUNK``,
+    every chunk a Ray task (``btlang.evolution.ray_engine.map_chunks``), put back in order."""
+    from btlang.evolution.ray_engine import map_chunks
+
+    slots = min(runs, RAY_CHUNK)
+    chunks = [(tree, world, n, lo, min(runs, lo + RAY_CHUNK) - lo, seed, slots)
+              for n in sizes for lo in range(0, runs, RAY_CHUNK)]
+    left = {n: -(-runs // RAY_CHUNK) for n in sizes}  # chunks still out, per size
+
+    def done(i: int) -> None:
+        n = chunks[i][2]
+        left[n] -= 1
+        if not left[n]:
+            advance(1)
+
+    parts = map_chunks(simulate_chunk, chunks, address, done)
+    per = len(parts) // len(sizes)
+    return [np.concatenate(parts[k * per:(k + 1) * per]) for k in range(len(sizes))]
+
+
+def simulate_chunk(tree: Node, world: SimConfig, robots: int, first: int, count: int, seed: int,
+                   slots: int) -> np.ndarray:
+    """f_raw of ``tree`` in swarms of ``robots`` on scenario ids first..first+count-1, in a
+    simulator of at least ``slots`` simulations built for every swarm size up to ``world``'s limit
+    (one per process and configuration, compiled once): what ``runtime.api.simulate(...,
+    robot_slots=)`` gives those scenarios."""
+    sim = _simulator(world, slots)
+    ids = np.arange(first, first + count)
+    res = sim.evaluate([tree], np.zeros(count, np.int64), ids, seed, robots=robots)
+    return np.asarray(res.f_raw, np.float64)
+
+
+_SIMULATORS: dict[tuple[SimConfig, int], Any] = {}
+
+
+def _simulator(world: SimConfig, slots: int) -> Any:
+    """``runtime.api.simulate``'s simulator for batches of ``slots`` (its size rounded as there, so
+    that a worker finds the local study's compiled module in Taichi's offline cache)."""
+    from runtime.api import slots_for
+    from runtime.simulator import Simulator
+
+    most = world.limits.max_robots
+    key = (replace(world, robots=most), slots_for(slots))
+    if key not in _SIMULATORS:
+        _SIMULATORS[key] = Simulator(key[0], max_sims=key[1], robot_slots=most)
+    return _SIMULATORS[key]
 
 
 def superlinear_range(rows: list[dict[str, float | int | bool | None]]) -> tuple[int, int] | None:

@@ -11,7 +11,9 @@ x_i = value_i / scale_i, scale_i = max(|original_i|, ``SCALE_FLOOR[kind]``), ins
 ranges, seeded, stopped after a budget of evaluations. ``SwarmObjective`` is the swarm fitness it
 tunes for: every candidate of every generation on the same ``sims`` scenarios (common random
 numbers: tuning seed, scenario ids 0..sims-1; with ``resample``, generation g on ids
-g*sims .. (g+1)*sims-1 instead), (1-w)·mean f_raw(R robots) + w·mean f_raw(1 robot).
+g*sims .. (g+1)*sims-1 instead), (1-w)·mean f_raw(R robots) + w·mean f_raw(1 robot); its
+simulations run in this process or, split into chunks of candidates and scenario ranges, as Ray
+tasks (``Fitness``), with the same numbers.
 ``compare`` is the before/after verdict: Welch's t-test (scipy) on fresh runs.
 
 ``plan_tuning`` and ``run_tuning`` are a whole tuning, as ``btc tune`` and ``btlang.tune`` both
@@ -248,14 +250,15 @@ class SwarmObjective:
     scenarios 0..sims-1 under ``seed`` (common random numbers: a deterministic objective); with
     ``resample``, generation g's candidates share scenarios g*sims .. (g+1)*sims-1 instead (a new
     draw each generation, common within it), scored
-    (1-w)·mean f_raw(swarm) + w·mean f_raw(one robot). ``simulator`` is called with the swarm
-    size and returns a reusable ``Simulator``."""
+    (1-w)·mean f_raw(swarm) + w·mean f_raw(one robot). ``fitness(robots, trees, runs, seed,
+    first)`` gives the f_raw [len(trees), runs] of the trees in swarms of ``robots`` on scenarios
+    first..first+runs-1 (a ``Fitness``: here or on Ray)."""
 
-    def __init__(self, simulator: Callable[[int], Any], robots: int, sims: int, seed: int,
-                 single_weight: float = 0.0, resample: bool = False):
+    def __init__(self, fitness: Callable[[int, Sequence[Node], int, int, int], np.ndarray], robots: int,
+                 sims: int, seed: int, single_weight: float = 0.0, resample: bool = False):
         if not 0.0 <= single_weight <= 1.0:
             raise ValueError("single_weight must be in [0, 1]")
-        self.simulator = simulator
+        self.fitness = fitness
         self.robots = robots
         self.sims = sims
         self.seed = seed
@@ -270,10 +273,73 @@ class SwarmObjective:
         for robots, weight in ((self.robots, 1.0 - w), (1, w)):
             if weight == 0.0:
                 continue
-            f = batch_fitness(self.simulator(robots), trees, self.sims, self.seed, first)
+            f = self.fitness(robots, trees, self.sims, self.seed, first)
             self.simulations += f.size
             total += weight * f.mean(axis=1)
         return total
+
+
+RAY_TASKS_PER_CPU = 2  # Ray tasks per CPU of the cluster for each batch (a generation, the comparison)
+
+
+class Fitness:
+    """f_raw [len(trees), runs] of ``trees`` in swarms of ``robots`` on scenarios first..first+runs-1
+    under ``seed`` in ``world``, in simulators of ``slots`` simulations and ``max_trees`` trees
+    (one per swarm size): here (``session`` None), or split into chunks of trees and of scenario
+    ranges, each a Ray task of ``session`` (a ``btlang.evolution.ray_engine.RaySession``), put back
+    in order. The same numbers either way: a simulation's randomness is keyed by (seed, scenario
+    id, robot, tick), not by the batch it runs in."""
+
+    def __init__(self, world: Any, slots: int, max_trees: int, arch: str = "cpu", session: Any = None):
+        self.world = world
+        self.slots = slots
+        self.max_trees = max_trees
+        self.arch = arch
+        self.session = session
+
+    def __call__(self, robots: int, trees: Sequence[Node], runs: int, seed: int, first: int = 0
+                 ) -> np.ndarray:
+        from dataclasses import replace
+
+        head = (replace(self.world, robots=robots), self.slots, self.max_trees, self.arch)
+        trees = list(trees)
+        if self.session is None:
+            return fitness_chunk(*head, trees, runs, seed, first)
+        pieces = split_batch(len(trees), runs, RAY_TASKS_PER_CPU * self.session.cpus)
+        chunks = [(*head, trees[a:b], hi - lo, seed, first + lo) for a, b, lo, hi in pieces]
+        out = np.empty((len(trees), runs), dtype=np.float64)
+        for (a, b, lo, hi), f in zip(pieces, self.session.map(fitness_chunk, chunks), strict=True):
+            out[a:b, lo:hi] = f
+        return out
+
+
+def split_batch(trees: int, runs: int, parts: int) -> list[tuple[int, int, int, int]]:
+    """About ``parts`` pieces ``(a, b, lo, hi)`` of a batch of ``trees`` x ``runs`` simulations, in
+    order: trees a..b-1 on runs lo..hi-1. Groups of whole trees, and each tree's runs in ranges too
+    when there are fewer trees than parts."""
+    groups = np.array_split(np.arange(trees), min(trees, parts))
+    ranges = np.array_split(np.arange(runs), min(runs, -(-parts // trees)))
+    return [(int(g[0]), int(g[-1]) + 1, int(r[0]), int(r[-1]) + 1) for g in groups for r in ranges]
+
+
+def fitness_chunk(world: Any, slots: int, max_trees: int, arch: str, trees: list[Node], runs: int,
+                  seed: int, first: int) -> np.ndarray:
+    """``batch_fitness`` of ``trees`` in ``world`` on scenarios first..first+runs-1, in the
+    simulator of ``slots`` simulations and ``max_trees`` trees (one per process and configuration,
+    compiled once): what ``Fitness`` runs here, and each of its Ray tasks."""
+    return batch_fitness(_simulator(world, slots, max_trees, arch), trees, runs, seed, first)
+
+
+_SIMULATORS: dict[tuple[Any, int, int, str], Any] = {}
+
+
+def _simulator(world: Any, slots: int, max_trees: int, arch: str) -> Any:
+    from runtime.simulator import Simulator
+
+    key = (world, slots, max_trees, arch)
+    if key not in _SIMULATORS:
+        _SIMULATORS[key] = Simulator(world, slots, arch=arch, max_trees=max_trees)
+    return _SIMULATORS[key]
 
 
 # -- the comparison --------------------------------------------------------------------------
@@ -407,26 +473,29 @@ def plan_tuning(tree: Node, robots: int, *, nodes: Sequence[int] | None = None, 
 
 
 def run_tuning(plan: TunePlan, world: Any, *, arch: str = "cpu", single: bool = False,
-               on_generation: Callable[[Generation], None] | None = None) -> Tuning:
+               on_generation: Callable[[Generation], None] | None = None, engine: str = "local",
+               address: str | None = None) -> Tuning:
     """Tune as ``plan`` says, in ``world`` (a ``runtime.config.SimConfig``; each swarm size is
     ``world`` with that many robots): CMA-ES on common random numbers, then the original and the
     tuned tree on ``plan.compare_runs`` fresh scenarios of ``plan.compare_seed``; with ``single``
     (and a single-robot weight on a larger swarm) also on one robot. ``on_generation`` is called
-    after each CMA-ES generation."""
-    from dataclasses import replace
+    after each CMA-ES generation. With ``engine="ray"`` each generation's candidates, and the
+    comparison, run in chunks as Ray tasks (``Fitness``), in one Ray session for the whole tuning
+    (a local Ray, or the cluster at ``address``): the same tuning as here."""
+    slots, trees = plan.popsize * plan.sims, plan.popsize
+    if engine != "ray":
+        return _tune(plan, Fitness(world, slots, trees, arch), single, on_generation)
+    from btlang.evolution.ray_engine import ray_session
 
-    from runtime.simulator import Simulator
+    with ray_session(address) as session:
+        return _tune(plan, Fitness(world, slots, trees, arch, session), single, on_generation)
 
-    simulators: dict[int, Simulator] = {}
 
-    def simulator(robots: int) -> Simulator:
-        if robots not in simulators:
-            simulators[robots] = Simulator(replace(world, robots=robots), plan.popsize * plan.sims, arch=arch,
-                                           max_trees=plan.popsize)
-        return simulators[robots]
-
+def _tune(plan: TunePlan, fitness: Fitness, single: bool,
+          on_generation: Callable[[Generation], None] | None) -> Tuning:
+    """``run_tuning`` with the simulations of ``fitness``."""
     tree, constants = plan.tree, plan.constants
-    objective = SwarmObjective(simulator, plan.robots, plan.sims, plan.seed, plan.single_weight,
+    objective = SwarmObjective(fitness, plan.robots, plan.sims, plan.seed, plan.single_weight,
                                resample=plan.resample)
 
     def score(values: np.ndarray, generation: int) -> np.ndarray:
@@ -437,16 +506,17 @@ def run_tuning(plan: TunePlan, world: Any, *, arch: str = "cpu", single: bool = 
                           popsize=plan.popsize, on_generation=on_generation)
     tuned_tree = substitute(tree, constants, result.values)
     tuned = tuple(c.value for c in tunable_constants(tuned_tree, plan.nodes))
-    before, after = _fresh(simulator(plan.robots), plan, tuned_tree)
+    before, after = _fresh(fitness, plan.robots, plan, tuned_tree)
     one = None
     if single and plan.single_weight and plan.robots != 1:
-        one = compare(*_fresh(simulator(1), plan, tuned_tree))
+        one = compare(*_fresh(fitness, 1, plan, tuned_tree))
     fresh = 2 * plan.compare_runs * (2 if one is not None else 1)
     return Tuning(plan, tuned_tree, tuned, before, after, compare(before, after), one, result,
                   objective.simulations + fresh)
 
 
-def _fresh(simulator: Any, plan: TunePlan, tuned: Node) -> tuple[np.ndarray, np.ndarray]:
-    """f_raw of the original and the tuned tree on the comparison's fresh scenarios."""
-    f = batch_fitness(simulator, [plan.tree, tuned], plan.compare_runs, plan.compare_seed)
+def _fresh(fitness: Fitness, robots: int, plan: TunePlan, tuned: Node) -> tuple[np.ndarray, np.ndarray]:
+    """f_raw of the original and the tuned tree on the comparison's fresh scenarios (where the
+    tuning ran: on Ray, its chunks too)."""
+    f = fitness(robots, [plan.tree, tuned], plan.compare_runs, plan.compare_seed)
     return f[0], f[1]

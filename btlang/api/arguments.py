@@ -48,3 +48,16 @@ def instance(name: str, value: Any, kind: type, how: str) -> Any:
     if not isinstance(value, kind):
         raise UsageError(f"{name} must be a {kind.__name__} ({how}), got {type(value).__name__}")
     return value
+
+
+def engine(engine: Any, address: Any, engines: tuple[str, ...] = ("local", "ray")) -> str:
+    """``engine`` if it is one of ``engines``, checked with its ``address`` (a ``str``, and only
+    with ``engine="ray"``)."""
+    if engine not in engines:
+        raise UsageError(f"engine must be one of {', '.join(map(repr, engines))}, got {engine!r:.40}")
+    if address is not None:
+        if not isinstance(address, str):
+            raise UsageError(f"address must be a str (HOST:PORT), got {type(address).__name__}")
+        if engine != "ray":
+            raise UsageError("address needs engine='ray'")
+    return engine

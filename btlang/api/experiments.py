@@ -184,13 +184,7 @@ def _checked(config: Any, runs: Any, fresh: Any, engine: Any, address: Any, prog
     check.instance("config", config, EAConfig, "btlang.EAConfig.preset('default', ...)")
     check.whole("runs", runs, high=MAX_RUNS)
     check.whole("fresh", fresh, low=0)
-    if engine not in ENGINES:
-        raise UsageError(f"engine must be one of {', '.join(map(repr, ENGINES))}, got {engine!r:.40}")
-    if address is not None:
-        if not isinstance(address, str):
-            raise UsageError(f"address must be a str (HOST:PORT), got {type(address).__name__}")
-        if engine != "ray":
-            raise UsageError("address needs engine='ray'")
+    check.engine(engine, address, ENGINES)
     if progress is not None and not callable(progress):
         raise UsageError(f"progress must be a function of (run, Generation), got {type(progress).__name__}")
     plan = Plan(runs, config, fresh)

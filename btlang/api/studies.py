@@ -109,11 +109,8 @@ def perturb(trees: Node | Mapping[str, Node], config: SimConfig | None = None, *
     check.whole("bins", bins, high=MAX_BINS)
     check.whole("seed", seed, low=0, high=2**32 - 1)
     spread = _sigma(sigma)
-    if engine not in ("local", "ray"):
-        raise UsageError(f"engine must be 'local' or 'ray', got {engine!r:.40}")
+    check.engine(engine, address)
     if address is not None:
-        if not isinstance(address, str) or engine != "ray":
-            raise UsageError("address needs engine='ray' and must be a str (HOST:PORT)")
         from btlang.evolution.ray_engine import check_address
 
         check_address(address)

@@ -58,6 +58,7 @@ def tune(tree: Node, config: SimConfig | None = None, *, nodes: Sequence[int] | 
          evals: int = EVALS, sims: int = SIMS, popsize: int | None = None, sigma: float = SIGMA,
          seed: int = 0, single_weight: float = 0.0, resample: bool = False,
          compare_seed: int = COMPARE_SEED, compare_runs: int = COMPARE_RUNS, arch: str = "cpu",
+         engine: str = "local", address: str | None = None,
          progress: Callable[[CMAGeneration], None] | None = None) -> Tuned:
     """``tree``'s constants tuned with CMA-ES for the swarm fitness in ``config``'s world
     (default ``SimConfig()``: nine robots, 60 s), as ``btc tune`` does.
@@ -67,9 +68,11 @@ def tune(tree: Node, config: SimConfig | None = None, *, nodes: Sequence[int] | 
     generation), for ``evals`` evaluations in generations of ``popsize`` (default cma's) from a
     step ``sigma`` (in units of each constant's scale); the objective is (1 - w) f(swarm) +
     w f(one robot) with w = ``single_weight``. Then both trees run on ``compare_runs`` fresh
-    scenarios of ``compare_seed`` (never the tuning seed). ``progress`` is called after each
-    CMA-ES generation. Raises ``UsageError`` for bad settings and ``BtlangError`` for a tree
-    without constants to tune."""
+    scenarios of ``compare_seed`` (never the tuning seed). ``engine``: ``local`` (in this
+    process) or ``ray`` (each generation's candidates and the comparison in chunks as Ray tasks,
+    on a local Ray or the cluster at ``address``): the same result. ``progress`` is called after
+    each CMA-ES generation. Raises ``UsageError`` for bad settings and ``BtlangError`` for a tree
+    without constants to tune or an ``address`` that does not answer."""
     from btlang.analysis.tune import plan_tuning, run_tuning
 
     check.tree("tree", tree)
@@ -87,7 +90,12 @@ def tune(tree: Node, config: SimConfig | None = None, *, nodes: Sequence[int] | 
                        resample=bool(resample),
                        compare_seed=check.whole("compare_seed", compare_seed, low=0, high=2**32 - 2),
                        compare_runs=check.whole("compare_runs", compare_runs), name=_argument)
-    done = run_tuning(plan, world, arch=arch, on_generation=progress)
+    check.engine(engine, address)
+    if address:
+        from btlang.evolution.ray_engine import check_address
+
+        check_address(address)  # before any simulation
+    done = run_tuning(plan, world, arch=arch, on_generation=progress, engine=engine, address=address)
     rows = tuple((c.name, c.code, c.value, v) for c, v in zip(plan.constants, done.tuned, strict=True))
     return Tuned(done.tree, tree, rows, done.before, done.after, done.comparison, tuple(done.result.history),
                  done.result.evals, plan.popsize)

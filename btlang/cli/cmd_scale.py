@@ -5,7 +5,13 @@ from __future__ import annotations
 
 import argparse
 
-from btlang.cli.analysis_options import add_output_arguments, check_outputs, write_outputs
+from btlang.cli.analysis_options import (
+    add_engine_arguments,
+    add_output_arguments,
+    check_engine,
+    check_outputs,
+    write_outputs,
+)
 from btlang.cli.arguments import duration, seed
 from btlang.errors import UsageError
 from btlang.parser import parse_file
@@ -25,6 +31,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=seed, default=0, help="random seed (default 0; scenarios 0..runs-1)")
     parser.add_argument("--profile", choices=sorted(PROFILES), default="fast", help="physics profile")
     parser.add_argument("--model", metavar="FILE", help=f"a JSON model file overriding {MODEL_WHAT}")
+    add_engine_arguments(parser)
     add_output_arguments(parser, figure="scale.png")
 
 
@@ -61,11 +68,12 @@ def run(args: argparse.Namespace) -> int:
     if args.runs < 2:
         raise UsageError("--runs must be at least 2 (an interval needs two runs)")
     check_outputs(args, [args.file, args.model])
+    check_engine(args)
     tree = parse_file(args.file).root
     world = SimConfig(seconds=args.seconds, profile=args.profile).with_model(
         load_model(args.model) if args.model else None)
     with stoppable(), progress(len(sizes), "swarm sizes") as advance:
-        rows = scale(tree, sizes, args.runs, args.seed, world, advance)
+        rows = scale(tree, sizes, args.runs, args.seed, world, advance, args.engine, args.address)
     span = superlinear_range(rows)
     summary = (f"superlinear for n = {span[0]}..{span[1]}" if span else
                "superlinear at no size from 2 up" if 1 in sizes else "no linear reference (size 1 not run)")

@@ -27,7 +27,13 @@ from btlang.analysis.tune import (
     run_tuning,
 )
 from btlang.ast import Node
-from btlang.cli.analysis_options import add_output_arguments, check_outputs, write_outputs
+from btlang.cli.analysis_options import (
+    add_engine_arguments,
+    add_output_arguments,
+    check_engine,
+    check_outputs,
+    write_outputs,
+)
 from btlang.cli.arguments import duration, positive_float, positive_int
 from btlang.errors import UsageError
 from runtime.taichi_env import ARCHES
@@ -97,6 +103,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="figure to write, .png or .svg: convergence and before/after fitness "
                              "(default tune.png)")
     parser.add_argument("--no-figure", action="store_true", help="write no figure")
+    add_engine_arguments(parser)
     add_output_arguments(parser, figure=None)
 
 
@@ -185,10 +192,12 @@ def run(args: argparse.Namespace) -> int:
     guard_output(args.output, [args.file])
     check_outputs(outputs, [args.file])
     plan = _plan(args, parse_file(args.file).root)
+    check_engine(args)
     started = time.monotonic()
     with stoppable(), progress(plan.generations + 1, "tuning") as advance:
         tuning = run_tuning(plan, SimConfig(seconds=args.seconds), arch=args.arch, single=True,
-                            on_generation=lambda generation: advance())
+                            on_generation=lambda generation: advance(), engine=args.engine,
+                            address=args.address)
         advance()
     wall = time.monotonic() - started
     write_text_atomic(args.output, _header(args, list(plan.constants), list(tuning.tuned), plan.popsize,

@@ -1,6 +1,7 @@
 """Ray for scale-out: the runs of an experiment as Ray tasks (``btc experiment --engine ray``),
 the simulations of one run on Ray actors (``btc evolve --engine ray``, ``RayEvaluator``) and a
-study's simulations in chunks (``btc perturb --engine ray``, ``map_chunks``).
+study's simulations in chunks (``btc perturb``, ``scale`` and ``tune --engine ray``: ``map_chunks``,
+or ``ray_session`` and ``RaySession.map`` for a study that maps chunks many times).
 
 With no address Ray starts locally on this machine's cores (and stops again at the end); with
 one it joins a running cluster (``ray start --head`` on one machine, ``ray start --address``
@@ -18,7 +19,8 @@ from __future__ import annotations
 import os
 import signal
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager, suppress
 from pathlib import Path
 from typing import Any
 
@@ -230,21 +232,25 @@ class RayEvaluator:
         ray.shutdown()
 
 
-# --- a study's simulations in chunks (btc perturb --engine ray) ------------------------------
+# --- a study's simulations in chunks (btc perturb, scale, tune --engine ray) -----------------
 
 
-def map_chunks(function: Callable[..., Any], chunks: list[tuple], address: str | None,
-               done: Callable[[int], None] = lambda i: None) -> list[Any]:
-    """``[function(*chunk) for chunk in chunks]`` with every call a Ray task of one CPU (a local
-    Ray, or the cluster at ``address``), in order; ``done(i)`` as chunk i comes back. ``function``
-    must be a module-level function (Ray sends it by reference) whose result depends only on its
-    arguments, so that the study's result is the local one whatever ran where."""
-    import ray
+class RaySession:
+    """A connected Ray (``ray_session``) that runs a study's chunks, as often as the study needs
+    (``btc tune``: once per CMA-ES generation), each function registered with Ray once."""
 
-    connect(address)
-    try:
-        task = ray.remote(num_cpus=1, max_retries=RETRIES)(function)
-        task = task.options(runtime_env={"env_vars": WORKER_ENV})
+    def __init__(self, cpus: int) -> None:
+        self.cpus = cpus  # the cluster's CPUs when it was joined
+        self._tasks: dict[Callable[..., Any], Any] = {}
+
+    def map(self, function: Callable[..., Any], chunks: list[tuple],
+            done: Callable[[int], None] = lambda i: None) -> list[Any]:
+        """``[function(*chunk) for chunk in chunks]``, every call a Ray task of one CPU, in order;
+        ``done(i)`` as chunk i comes back. Whatever stops it (a failed chunk, Ctrl-C, SIGTERM)
+        cancels the chunks still pending."""
+        import ray
+
+        task = self._task(function)
         refs = [task.remote(*chunk) for chunk in chunks]
         index = {ref: i for i, ref in enumerate(refs)}
         out: list[Any] = [None] * len(refs)
@@ -263,5 +269,38 @@ def map_chunks(function: Callable[..., Any], chunks: list[tuple], address: str |
                 ray.cancel(ref, force=True)
             raise
         return out
+
+    def _task(self, function: Callable[..., Any]) -> Any:
+        import ray
+
+        if function not in self._tasks:
+            task = ray.remote(num_cpus=1, max_retries=RETRIES)(function)
+            self._tasks[function] = task.options(runtime_env={"env_vars": WORKER_ENV})
+        return self._tasks[function]
+
+
+@contextmanager
+def ray_session(address: str | None) -> Iterator[RaySession]:
+    """A local Ray (no ``address``) or the cluster at ``address``, joined for the block and left
+    at its end however it ends (a local Ray stops; SIGTERM's handler is put back)."""
+    import ray
+
+    before = signal.getsignal(signal.SIGTERM)
+    try:
+        yield RaySession(connect(address))
     finally:
-        ray.shutdown()
+        ray.shutdown()  # nothing to do when connect failed
+        if before is not None:
+            with suppress(ValueError):  # not the main thread
+                signal.signal(signal.SIGTERM, before)
+
+
+def map_chunks(function: Callable[..., Any], chunks: list[tuple], address: str | None,
+               done: Callable[[int], None] = lambda i: None) -> list[Any]:
+    """``[function(*chunk) for chunk in chunks]`` with every call a Ray task of one CPU (a local
+    Ray, or the cluster at ``address``, joined for this call: ``RaySession.map``), in order;
+    ``done(i)`` as chunk i comes back. ``function`` must be a module-level function (Ray sends it
+    by reference) whose result depends only on its arguments, so that the study's result is the
+    local one whatever ran where."""
+    with ray_session(address) as session:
+        return session.map(function, chunks, done)
