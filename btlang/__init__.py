@@ -25,11 +25,13 @@ _PROVIDERS = {
     "parse": "trees", "load": "trees", "to_text": "trees", "reduce": "trees", "equivalent": "trees",
     "explain": "trees",
     "simulate": "simulation", "metrics": "simulation", "draw_trails": "simulation", "perturb": "studies",
+    "scale": "studies",
     "evolve": "runs", "open_run": "runs", "experiment": "experiments", "open_experiment": "experiments",
     "tune": "tuning",
     "SimConfig": "simulation", "EAConfig": "runs",
     "Node": "trees", "Reduced": "trees", "Equivalence": "trees", "Explanation": "trees",
     "Simulation": "simulation", "TrajectoryLog": "simulation", "Perturbation": "studies",
+    "Scaling": "studies",
     "Generation": "runs", "Run": "runs",
     "Episode": "runs", "Experiment": "experiments", "Tuned": "tuning",
     "BtlangError": "trees", "ParseError": "trees", "UsageError": "trees",
@@ -37,10 +39,10 @@ _PROVIDERS = {
 
 __all__ = [
     "parse", "load", "to_text", "reduce", "equivalent", "explain",
-    "simulate", "metrics", "draw_trails", "perturb",
+    "simulate", "metrics", "draw_trails", "perturb", "scale",
     "evolve", "open_run", "experiment", "open_experiment", "tune",
     "SimConfig", "EAConfig",
-    "Node", "Reduced", "Equivalence", "Explanation", "Simulation", "TrajectoryLog", "Perturbation",
+    "Node", "Reduced", "Equivalence", "Explanation", "Simulation", "TrajectoryLog", "Perturbation", "Scaling",
     "Generation", "Run",
     "Episode", "Experiment", "Tuned",
     "BtlangError", "ParseError", "UsageError",
@@ -50,7 +52,7 @@ if TYPE_CHECKING:
     from btlang.api.experiments import Experiment, experiment, open_experiment
     from btlang.api.runs import EAConfig, Episode, Generation, Run, evolve, open_run
     from btlang.api.simulation import SimConfig, Simulation, TrajectoryLog, draw_trails, metrics, simulate
-    from btlang.api.studies import Perturbation, perturb
+    from btlang.api.studies import Perturbation, Scaling, perturb, scale
     from btlang.api.trees import (
         BtlangError,
         Equivalence,

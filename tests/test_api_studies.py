@@ -1,5 +1,6 @@
-"""``btlang.perturb``: the numbers and table of ``btc perturb`` with the same arguments; its table
-follows from its arrays; bad arguments are a ``UsageError`` naming them."""
+"""``btlang.perturb`` and ``btlang.scale``: the numbers and tables of ``btc perturb`` and ``btc
+scale`` with the same arguments; their tables follow from their arrays; bad arguments are a
+``UsageError`` naming them."""
 
 from __future__ import annotations
 
@@ -85,3 +86,41 @@ def test_bad_arguments_name_themselves():
         with pytest.raises(btlang.UsageError) as raised:
             btlang.perturb(**arguments)
         assert str(raised.value) == message
+
+
+def test_scale_gives_btc_scales_table_and_its_rows_follow_from_the_arrays(tmp_path):
+    tree = btlang.load(str(TREE))
+    sizes = btlang.scale(tree, [3, 1, 2], btlang.SimConfig(seconds=2.0), runs=12, seed=5)
+    out = tmp_path / "scale.json"
+    assert main(["scale", str(TREE), "--robots", "1-3", "--runs", "12", "--seconds", "2", "--seed", "5",
+                 "--no-figure", "--json", str(out)]) == 0
+    cli = json.loads(out.read_text())
+    assert cli["rows"] == sizes.table()
+    assert cli["superlinear_range"] == (list(sizes.superlinear) if sizes.superlinear else None)
+    assert list(sizes.fitness) == [1, 2, 3]
+    single = sizes.fitness[1].mean()
+    for row in sizes.table():
+        f = sizes.fitness[row["robots"]]
+        assert f.shape == (12,) and not f.flags.writeable
+        assert row["mean"] == pytest.approx(f.mean()) and row["std"] == pytest.approx(f.std(ddof=1))
+        assert row["linear"] == pytest.approx(row["robots"] * single)
+        assert row["superlinear"] == (None if row["robots"] == 1 else bool(f.mean() > row["robots"] * single))
+    sizes.figure(tmp_path / "figure4b.svg")
+    assert (tmp_path / "figure4b.svg").read_text().lstrip().startswith("<?xml")
+
+
+def test_scales_bad_arguments_name_themselves():
+    tree = btlang.load(str(FORWARD))
+    for given, message in [
+        (dict(sizes=[]), "sizes must be a non-empty sequence of swarm sizes 1..16, got []"),
+        (dict(sizes=[0, 2]), "sizes must be swarm sizes 1..16, got 0"),
+        (dict(sizes=[17]), "sizes must be swarm sizes 1..16, got 17"),
+        (dict(sizes="1-16"), "sizes must be a non-empty sequence of swarm sizes 1..16, got '1-16'"),
+        (dict(runs=1), "runs must be 2 or more, got 1"),
+        (dict(engine="threads"), "engine must be one of 'local', 'ray', got 'threads'"),
+    ]:
+        with pytest.raises(btlang.UsageError) as raised:
+            btlang.scale(tree, **{"sizes": [1], **given})
+        assert str(raised.value) == message
+    with pytest.raises(btlang.UsageError, match="tree must be a tree"):
+        btlang.scale("(mr 1 1)")

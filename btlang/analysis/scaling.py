@@ -56,8 +56,20 @@ def scale(tree: Node, sizes: list[int], runs: int, seed: int, world: SimConfig,
     and whether the mean is above it (superlinear; the intervals say how sure that is). With
     ``engine="ray"`` each size's runs go in chunks of scenario ids as Ray tasks (a local Ray, or
     the cluster at ``address``): the same rows. ``advance(1)`` as each size is done."""
-    fitness = _on_ray(tree, sizes, runs, seed, world, advance, address) if engine == "ray" else \
-        _here(tree, sizes, runs, seed, world, advance)
+    return rows_of(sizes, simulate_sizes(tree, sizes, runs, seed, world, advance, engine, address))
+
+
+def simulate_sizes(tree: Node, sizes: list[int], runs: int, seed: int, world: SimConfig,
+                   advance: Callable[[int], None] = lambda n: None, engine: str = "local",
+                   address: str | None = None) -> list[np.ndarray]:
+    """f_raw of every size's ``runs`` simulations (scenario ids 0..runs-1), in ``sizes``' order."""
+    if engine == "ray":
+        return _on_ray(tree, sizes, runs, seed, world, advance, address)
+    return _here(tree, sizes, runs, seed, world, advance)
+
+
+def rows_of(sizes: list[int], fitness: list[np.ndarray]) -> list[dict[str, float | int | bool | None]]:
+    """``scale``'s rows from each size's f_raw."""
     rows: list[dict[str, float | int | bool | None]] = []
     single: float | None = None
     for n, f in zip(sizes, fitness, strict=True):
@@ -69,6 +81,39 @@ def scale(tree: Node, sizes: list[int], runs: int, seed: int, world: SimConfig,
         rows.append({"robots": n, "mean": mean, "std": std, "ci95": ci, "linear": linear,
                      "superlinear": above})
     return rows
+
+
+def summary(rows: list[dict[str, float | int | bool | None]]) -> str:
+    """One line: where scaling is superlinear, if anywhere."""
+    span = superlinear_range(rows)
+    if span:
+        return f"superlinear for n = {span[0]}..{span[1]}"
+    return "superlinear at no size from 2 up" if any(r["robots"] == 1 for r in rows) else \
+        "no linear reference (size 1 not run)"
+
+
+def draw_scaling(rows: list[dict[str, Any]], title: str, path: str) -> None:
+    """The paper's Figure 4b: mean fitness by swarm size with 95% intervals, the linear reference
+    n·f(1) and the superlinear range shaded."""
+    from btlang.analysis.figures import COLOURS, new_figure, save_figure
+
+    span = superlinear_range(rows)
+    with new_figure() as (fig, ax):
+        n = [r["robots"] for r in rows]
+        ax.errorbar(n, [r["mean"] for r in rows], yerr=[r["ci95"] or 0.0 for r in rows], fmt="o-",
+                    color=COLOURS[0], capsize=3, label="mean fitness, 95% interval")
+        linear = [(r["robots"], r["linear"]) for r in rows if r["linear"] is not None]
+        if linear:
+            ax.plot(*zip(*linear, strict=True), "--", color="0.4", label="linear reference n·f(1)")
+        if span is not None:
+            ax.axvspan(span[0] - 0.5, span[1] + 0.5, color=COLOURS[2], alpha=0.12,
+                       label=f"superlinear, n = {span[0]}..{span[1]}")
+        ax.set_xlabel("swarm size n (robots)")
+        ax.set_ylabel("fitness f (dimensionless)")
+        ax.set_xticks(n)
+        ax.set_title(title)
+        ax.legend(loc="upper left")
+        save_figure(fig, path)
 
 
 def _here(tree: Node, sizes: list[int], runs: int, seed: int, world: SimConfig,

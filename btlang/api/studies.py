@@ -1,8 +1,10 @@
-"""The paper's perturbation study as a function (``btlang.perturb``; docs/api.md, docs/analysis.md).
+"""The paper's studies of a tree as functions (``btlang.perturb``, ``btlang.scale``; docs/api.md,
+docs/analysis.md).
 
-``btc perturb`` without the terminal: the same starts, simulations, bins and figure
-(``btlang.analysis.perturb.study``), so ``perturb(trees, sims=N, seed=S)`` gives the numbers of
-``btc perturb FILES --sims N --seed S`` and its table row for row.
+``btc perturb`` and ``btc scale`` without the terminal: the same simulations, tables and figures
+(``btlang.analysis.perturb.study``, ``btlang.analysis.scaling``), so ``perturb(trees, sims=N,
+seed=S)`` gives the numbers of ``btc perturb FILES --sims N --seed S`` and ``scale(tree,
+runs=N)`` those of ``btc scale FILE --runs N``, table row for row.
 """
 
 from __future__ import annotations
@@ -21,9 +23,10 @@ from btlang.ast import Node
 from btlang.errors import UsageError
 from runtime.config import MAX_ROBOTS, SimConfig
 
-__all__ = ["Perturbation", "perturb"]
+__all__ = ["Perturbation", "Scaling", "perturb", "scale"]
 
 SIMS = 100_000  # the paper's runs per tree
+SCALE_RUNS = 1000  # btc scale's runs per swarm size
 MAX_BINS = 1000
 
 
@@ -124,3 +127,81 @@ def _frozen(values: np.ndarray) -> np.ndarray:
     a: np.ndarray = np.array(values, dtype=np.float64)
     a.setflags(write=False)
     return a
+
+
+@dataclass(frozen=True, eq=False)
+class Scaling:
+    """What ``scale`` returns. ``fitness[n]``: float64 [runs], f_raw of the tree in swarms of n
+    robots on scenario ids 0..runs-1 (read-only); ``table()``: ``btc scale``'s rows (``robots``,
+    ``mean``, ``std``, ``ci95``, ``linear``: the reference n·f(1) when size 1 ran, ``superlinear``:
+    the mean above it); ``superlinear``: (2, m), the sizes from 2 up to the last of the first
+    unbroken superlinear run, or None; ``figure(path)``: the paper's Figure 4b (.png or .svg)."""
+
+    tree: Node
+    config: SimConfig
+    seed: int
+    fitness: Mapping[int, np.ndarray]
+
+    def table(self) -> list[dict[str, Any]]:
+        from btlang.analysis.scaling import rows_of
+
+        return rows_of(list(self.fitness), list(self.fitness.values()))
+
+    @property
+    def superlinear(self) -> tuple[int, int] | None:
+        from btlang.analysis.scaling import superlinear_range
+
+        return superlinear_range(self.table())
+
+    def figure(self, path: str | os.PathLike[str]) -> None:
+        """Write the paper's Figure 4b (``btc scale -o``) to ``path`` (.png or .svg)."""
+        from btlang.analysis.figures import figure_format
+        from btlang.analysis.scaling import draw_scaling
+
+        where = check.path("path", path)
+        figure_format(where)
+        runs = len(next(iter(self.fitness.values())))
+        title = f"{runs} runs per size, {self.config.seconds:g} s, seed {self.seed}"
+        draw_scaling(self.table(), title, where)
+
+    def __repr__(self) -> str:
+        from btlang.analysis.scaling import summary
+
+        return f"Scaling(sizes {list(self.fitness)}, seed {self.seed}: {summary(self.table())})"
+
+
+def _sizes(sizes: Any) -> list[int]:
+    if isinstance(sizes, (str, bytes)) or not isinstance(sizes, (Sequence, range)) or not sizes:
+        raise UsageError(f"sizes must be a non-empty sequence of swarm sizes 1..{MAX_ROBOTS}, "
+                         f"got {sizes!r:.40}")
+    for n in sizes:
+        if type(n) is not int or not 1 <= n <= MAX_ROBOTS:
+            raise UsageError(f"sizes must be swarm sizes 1..{MAX_ROBOTS}, got {n!r:.40}")
+    return sorted(set(sizes))
+
+
+def scale(tree: Node, sizes: Sequence[int] | None = None, config: SimConfig | None = None, *,
+          runs: int = SCALE_RUNS, seed: int = 0, engine: str = "local",
+          address: str | None = None) -> Scaling:
+    """The paper's scaling study (section 4.2.2, Figure 4b), as ``btc scale`` runs it: ``tree`` (run
+    as given, prefix included) in swarms of each of ``sizes`` robots (default None: 1..16), ``runs``
+    simulations each on scenario ids 0..runs-1 under ``seed``, in ``config``'s world (default
+    ``SimConfig()``: 60 s, the fast physics; its ``robots`` is replaced by each size), every size in
+    one compiled simulator. ``engine="ray"`` runs each size's simulations in chunks as Ray tasks
+    (``address``: a cluster), with the same numbers. Raises ``UsageError`` for bad arguments and
+    ``BtlangError`` for a world the simulator refuses or an unreachable ``address``."""
+    from btlang.analysis.scaling import simulate_sizes
+
+    check.tree("tree", tree)
+    chosen = list(range(1, MAX_ROBOTS + 1)) if sizes is None else _sizes(sizes)
+    world = SimConfig() if config is None else check.instance("config", config, SimConfig,
+                                                              "btlang.SimConfig(...)")
+    check.whole("runs", runs, low=2)
+    check.whole("seed", seed, low=0, high=2**32 - 1)
+    check.engine(engine, address)
+    if address is not None:
+        from btlang.evolution.ray_engine import check_address
+
+        check_address(address)
+    fitness = simulate_sizes(tree, chosen, runs, seed, world, engine=engine, address=address)
+    return Scaling(tree, world, seed, {n: _frozen(f) for n, f in zip(chosen, fitness, strict=True)})

@@ -35,30 +35,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_output_arguments(parser, figure="scale.png")
 
 
-def draw(rows: list[dict], span: tuple[int, int] | None, title: str, path: str) -> None:
-    from btlang.analysis.figures import COLOURS, new_figure, save_figure
-
-    with new_figure() as (fig, ax):
-        n = [r["robots"] for r in rows]
-        ax.errorbar(n, [r["mean"] for r in rows], yerr=[r["ci95"] or 0.0 for r in rows], fmt="o-",
-                    color=COLOURS[0], capsize=3, label="mean fitness, 95% interval")
-        linear = [(r["robots"], r["linear"]) for r in rows if r["linear"] is not None]
-        if linear:
-            ax.plot(*zip(*linear, strict=True), "--", color="0.4", label="linear reference n·f(1)")
-        if span is not None:
-            ax.axvspan(span[0] - 0.5, span[1] + 0.5, color=COLOURS[2], alpha=0.12,
-                       label=f"superlinear, n = {span[0]}..{span[1]}")
-        ax.set_xlabel("swarm size n (robots)")
-        ax.set_ylabel("fitness f (dimensionless)")
-        ax.set_xticks(n)
-        ax.set_title(title)
-        ax.legend(loc="upper left")
-        save_figure(fig, path)
-
-
 def run(args: argparse.Namespace) -> int:
     from btlang.analysis.progress import progress, stoppable
-    from btlang.analysis.scaling import parse_sizes, scale, superlinear_range
+    from btlang.analysis.scaling import draw_scaling, parse_sizes, scale, summary, superlinear_range
     from runtime.config import SimConfig, load_model
 
     try:
@@ -75,10 +54,8 @@ def run(args: argparse.Namespace) -> int:
     with stoppable(), progress(len(sizes), "swarm sizes") as advance:
         rows = scale(tree, sizes, args.runs, args.seed, world, advance, args.engine, args.address)
     span = superlinear_range(rows)
-    summary = (f"superlinear for n = {span[0]}..{span[1]}" if span else
-               "superlinear at no size from 2 up" if 1 in sizes else "no linear reference (size 1 not run)")
     title = f"{args.file}: {args.runs} runs per size, {args.seconds:g} s, seed {args.seed}"
-    write_outputs(args, rows, COLUMNS, draw=lambda path: draw(rows, span, title, path),
-                  title=f"{title}\n{summary}", superlinear_range=list(span) if span else None,
+    write_outputs(args, rows, COLUMNS, draw=lambda path: draw_scaling(rows, title, path),
+                  title=f"{title}\n{summary(rows)}", superlinear_range=list(span) if span else None,
                   file=args.file, runs=args.runs, seconds=args.seconds, seed=args.seed, profile=args.profile)
     return 0
