@@ -55,3 +55,16 @@ def ray_alone() -> Iterator[None]:
             yield
         finally:
             fcntl.flock(lock, fcntl.LOCK_UN)
+
+
+@pytest.fixture(scope="session")
+def real_swarm_run(tmp_path_factory):
+    """One small `btc evolve` run with the real swarm on (about a dozen segments, each with its
+    trajectory log), shared by the analysis tests; tests that change a run work on a copy."""
+    from btlang.cli.main import main
+
+    out = tmp_path_factory.mktemp("real_swarm") / "run"
+    assert main(["evolve", "--islands", "2", "--pop", "16", "--seconds", "10", "--robots", "4",
+                 "--generations", "20", "--swap-every", "20", "--out", str(out), "--quiet",
+                 "--fresh", "0"]) == 0
+    return out

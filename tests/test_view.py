@@ -364,3 +364,59 @@ def test_the_run_report_opens_in_the_browser_with_its_figures_and_no_request(rea
     assert shown > 100
     page.screenshot(path=str(tmp_path / "report.png"), full_page=True)
     assert problems == []
+
+
+# -- btlang.view, the page from Python ------------------------------------------------------
+
+
+def test_btlang_view_writes_btc_views_page(sim_log, real_swarm_run, tmp_path):
+    import btlang
+
+    first = str(_segments_with_logs(real_swarm_run)[0]["segment"])
+    for source, args in ((sim_log, []), (real_swarm_run, []), (real_swarm_run, ["--segment", first])):
+        cli = write_page([str(source), *args], tmp_path / "cli.html")
+        segment = int(args[1]) if args else None
+        written = btlang.view(source, tmp_path / "api.html", segment=segment)
+        assert written == tmp_path / "api.html" and written.read_text(encoding="utf-8") == cli
+    run = btlang.open_run(real_swarm_run)
+    assert btlang.view(run, tmp_path / "run.html").read_text(encoding="utf-8") == \
+        write_page([str(real_swarm_run)], tmp_path / "cli.html")
+
+
+def test_btlang_view_of_a_log_in_memory_embeds_it_and_its_tree(sim_log, tmp_path):
+    import btlang
+
+    log = TrajectoryLog.load(str(sim_log))
+    data = page_data(btlang.view(log, tmp_path / "r.html").read_text(encoding="utf-8"))
+    assert np.array_equal(decoded(data, "poses", "<f4", (log.ticks + 1, log.robots, 3)), log.poses)
+    assert np.array_equal(decoded(data, "acting", "<i2", (log.ticks, log.robots)), log.acting)
+    tree = parse(log.meta["tree"])
+    assert data["trees"][0]["nodes"] == node_count(tree) and data["robot_tree"] == [0] * log.robots
+    given = btlang.view(log, tmp_path / "t.html", tree=tree).read_text(encoding="utf-8")
+    assert page_data(given)["trees"] == data["trees"]
+
+
+def test_btlang_views_bad_arguments_say_what_is_wrong(sim_log, real_swarm_run, tmp_path):
+    import btlang
+
+    log = TrajectoryLog.load(str(sim_log))
+    small = parse("(movcv vgoal 1 0)")
+    out = tmp_path / "x.html"
+    for call, kind, message in [
+        (lambda: btlang.view(log, out, segment=1), btlang.UsageError, "segment is for a run"),
+        (lambda: btlang.view(sim_log, out, segment=1), btlang.UsageError, "segment is for a run"),
+        (lambda: btlang.view(real_swarm_run, tmp_path / "x.html", tree=small), btlang.UsageError,
+         "tree is for a log; a run names each robot's tree itself"),
+        (lambda: btlang.view(log, 42), btlang.UsageError,
+         "path must be a path (str or pathlib.Path), got int"),
+        (lambda: btlang.view(tmp_path / "none.npz", tmp_path / "x.html"), btlang.BtlangError,
+         f"{tmp_path / 'none.npz'}: no such file or directory"),
+        (lambda: btlang.view(tmp_path, tmp_path / "x.html"), btlang.BtlangError,
+         f"{tmp_path}: not a run directory (no run.sqlite in it)"),
+    ]:
+        with pytest.raises(kind) as raised:
+            call()
+        assert str(raised.value) == message
+    with pytest.raises(btlang.BtlangError, match=r"^the tree does not fit <log>: "):
+        btlang.view(log, tmp_path / "x.html", tree=small)
+    assert not (tmp_path / "x.html").exists()

@@ -173,27 +173,40 @@ def of_log(path: str, tree_file: str | None = None) -> Replay:
     """The replay of the trajectory log at ``path`` (``btc sim --log``, a run's segment log):
     the tree from ``tree_file`` when given (it must fit the log), else the one its meta names
     (none when that does not parse or does not fit)."""
-    from btlang.parser import parse, parse_file
+    from btlang.parser import parse_file
     from runtime.trajlog import TrajectoryLog
 
     log = TrajectoryLog.load(path)
-    if log.robots == 0:
-        raise BtlangError(f"{path}: a log of 0 robots has nothing to replay")
-    robots = range(log.robots)
-    tree: Node | None = None
+    tree = None
     if tree_file is not None:
         tree = parse_file(tree_file).root
-        problem = tree_problem(tree, log, robots)
+        problem = None if log.robots == 0 else tree_problem(tree, log, range(log.robots))
         if problem:
             raise BtlangError(f"{tree_file}: does not fit {path}: {problem}")
+    return of_trajectory(log, tree, path)
+
+
+def of_trajectory(log: TrajectoryLog, tree: Node | None = None, source: str = "<log>") -> Replay:
+    """The replay of ``log`` (``source``: where it came from, for the page's title): every robot
+    ran ``tree`` when given (it must fit the log), else the tree the log's meta names (none when
+    that does not parse or does not fit)."""
+    from btlang.parser import parse
+
+    if log.robots == 0:
+        raise BtlangError(f"{source}: a log of 0 robots has nothing to replay")
+    robots = range(log.robots)
+    if tree is not None:
+        problem = tree_problem(tree, log, robots)
+        if problem:
+            raise BtlangError(f"the tree does not fit {source}: {problem}")
     elif isinstance(log.meta.get("tree"), str):
         try:
-            tree = parse(log.meta["tree"], f"{path} (its meta's tree)")
+            tree = parse(log.meta["tree"], f"{source} (its meta's tree)")
         except BtlangError:
             tree = None
         if tree is not None and tree_problem(tree, log, robots):
             tree = None
-    return for_log(log, tree, f"{Path(path).name}: {_describe(log)}", path)
+    return for_log(log, tree, f"{Path(source).name}: {_describe(log)}", source)
 
 
 def of_run(run: str, segment: int | None = None) -> Replay:

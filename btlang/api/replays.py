@@ -1,0 +1,64 @@
+"""The replay page of a simulation or a run's real-swarm segment (``btlang.view``; docs/api.md,
+docs/view.md).
+
+``btc view`` without the terminal: the same self-contained page (``btlang.analysis.replay``), for
+a ``TrajectoryLog`` in memory (``simulate(..., logs=1).logs[0]``), a ``.npz`` log or a run.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from btlang.api import arguments as check
+from btlang.api.runs import Run
+from btlang.ast import Node
+from btlang.errors import BtlangError, UsageError
+from runtime.trajlog import TrajectoryLog
+
+__all__ = ["view"]
+
+
+def view(source: TrajectoryLog | Run | str | os.PathLike[str], path: str | os.PathLike[str], *,
+         tree: Node | None = None, segment: int | None = None) -> Path:
+    """Write ``btc view``'s replay page of ``source`` to ``path`` (one self-contained .html file:
+    the arena, the trails, each robot's tree with the node acting highlighted, a time slider) and
+    return its path. ``source``: a ``TrajectoryLog``, the path of a ``.npz`` log, or a run (a
+    ``Run`` or its directory: the real-swarm segment ``segment``, default the last one whose log
+    the run kept, each robot with its own evolved tree). ``tree``: for a log, the tree every robot
+    ran (default: the one the log names). Raises ``UsageError`` for bad arguments and
+    ``BtlangError`` for a source that cannot be shown."""
+    from btlang.analysis.replay import build_page, of_log, of_run, of_trajectory
+    from btlang.analysis.segments import is_run
+    from btlang.files import atomic_write
+
+    out = check.path("path", path)
+    if tree is not None:
+        check.tree("tree", tree)
+    if segment is not None:
+        check.whole("segment", segment)
+    if isinstance(source, Run):
+        source = source.directory
+    if isinstance(source, TrajectoryLog):
+        if segment is not None:
+            raise UsageError("segment is for a run")
+        replay = of_trajectory(source, tree)
+    else:
+        where = check.path("source", source)
+        if not os.path.exists(where):
+            raise BtlangError(f"{where}: no such file or directory")
+        if is_run(where):
+            if tree is not None:
+                raise UsageError("tree is for a log; a run names each robot's tree itself")
+            replay = of_run(where, segment)
+        else:
+            if segment is not None:
+                raise UsageError("segment is for a run")
+            if os.path.isdir(where):
+                raise BtlangError(f"{where}: not a run directory (no run.sqlite in it)")
+            replay = of_log(where) if tree is None else of_trajectory(TrajectoryLog.load(where), tree, where)
+    try:
+        atomic_write(out, build_page(replay))
+    except OSError as e:
+        raise BtlangError(f"{out}: cannot write: {e.strerror}") from None
+    return Path(out)
