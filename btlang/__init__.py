@@ -25,7 +25,7 @@ _PROVIDERS = {
     "parse": "trees", "load": "trees", "to_text": "trees", "reduce": "trees", "equivalent": "trees",
     "explain": "trees",
     "simulate": "simulation", "metrics": "simulation", "draw_trails": "simulation", "perturb": "studies",
-    "scale": "studies", "view": "replays",
+    "scale": "studies", "view": "pages", "report": "pages",
     "evolve": "runs", "open_run": "runs", "experiment": "experiments", "open_experiment": "experiments",
     "tune": "tuning",
     "SimConfig": "simulation", "EAConfig": "runs",
@@ -39,7 +39,7 @@ _PROVIDERS = {
 
 __all__ = [
     "parse", "load", "to_text", "reduce", "equivalent", "explain",
-    "simulate", "metrics", "draw_trails", "perturb", "scale", "view",
+    "simulate", "metrics", "draw_trails", "perturb", "scale", "view", "report",
     "evolve", "open_run", "experiment", "open_experiment", "tune",
     "SimConfig", "EAConfig",
     "Node", "Reduced", "Equivalence", "Explanation", "Simulation", "TrajectoryLog", "Perturbation", "Scaling",
@@ -50,9 +50,9 @@ __all__ = [
 
 if TYPE_CHECKING:
     from btlang.api.experiments import Experiment, experiment, open_experiment
+    from btlang.api.pages import report, view
     from btlang.api.runs import EAConfig, Episode, Generation, Run, evolve, open_run
     from btlang.api.simulation import SimConfig, Simulation, TrajectoryLog, draw_trails, metrics, simulate
-    from btlang.api.replays import view
     from btlang.api.studies import Perturbation, Scaling, perturb, scale
     from btlang.api.trees import (
         BtlangError,

@@ -261,3 +261,21 @@ def test_the_stored_fresh_evaluation_is_the_champions_fresh_fitness(real_swarm_r
     assert "fresh fitness <b>0.1234</b> ± 0.0500 (95%) over 64 held-out runs" in text
     # the page may be written beside the run's files, but never over them
     assert main(["report", str(run), "-o", str(run / "best.bt"), "--no-sim"]) == 2
+
+
+def test_btlang_report_writes_btc_reports_page(real_swarm_run, tmp_path):
+    import btlang
+    from btlang.cli.main import main
+
+    assert main(["report", str(real_swarm_run), "--no-sim", "-o", str(tmp_path / "cli.html")]) == 0
+    cli = (tmp_path / "cli.html").read_text(encoding="utf-8")
+    for source in (real_swarm_run, btlang.open_run(real_swarm_run)):
+        written = btlang.report(source, tmp_path / "api.html", simulate=False)
+        assert written == tmp_path / "api.html" and written.read_text(encoding="utf-8") == cli
+    with pytest.raises(btlang.BtlangError) as raised:
+        btlang.report(tmp_path, tmp_path / "x.html")
+    assert str(raised.value) == f"{tmp_path}: not a run directory (no run.sqlite in it)"
+    with pytest.raises(btlang.UsageError) as bad:
+        btlang.report(real_swarm_run, tmp_path / "x.html", simulate="no")
+    assert str(bad.value) == "simulate must be True or False, got 'no'"
+    assert not (tmp_path / "x.html").exists()

@@ -1,8 +1,9 @@
-"""The replay page of a simulation or a run's real-swarm segment (``btlang.view``; docs/api.md,
-docs/view.md).
+"""The HTML pages: a simulation's or a run segment's replay (``btlang.view``, docs/view.md) and a
+run's report (``btlang.report``; docs/api.md).
 
-``btc view`` without the terminal: the same self-contained page (``btlang.analysis.replay``), for
-a ``TrajectoryLog`` in memory (``simulate(..., logs=1).logs[0]``), a ``.npz`` log or a run.
+``btc view`` and ``btc report`` without the terminal: the same self-contained pages
+(``btlang.analysis.replay``, ``btlang.analysis.report``), for a ``TrajectoryLog`` in memory
+(``simulate(..., logs=1).logs[0]``), a ``.npz`` log or a run.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from btlang.ast import Node
 from btlang.errors import BtlangError, UsageError
 from runtime.trajlog import TrajectoryLog
 
-__all__ = ["view"]
+__all__ = ["report", "view"]
 
 
 def view(source: TrajectoryLog | Run | str | os.PathLike[str], path: str | os.PathLike[str], *,
@@ -30,7 +31,6 @@ def view(source: TrajectoryLog | Run | str | os.PathLike[str], path: str | os.Pa
     ``BtlangError`` for a source that cannot be shown."""
     from btlang.analysis.replay import build_page, of_log, of_run, of_trajectory
     from btlang.analysis.segments import is_run
-    from btlang.files import atomic_write
 
     out = check.path("path", path)
     if tree is not None:
@@ -57,8 +57,34 @@ def view(source: TrajectoryLog | Run | str | os.PathLike[str], path: str | os.Pa
             if os.path.isdir(where):
                 raise BtlangError(f"{where}: not a run directory (no run.sqlite in it)")
             replay = of_log(where) if tree is None else of_trajectory(TrajectoryLog.load(where), tree, where)
+    return _written(out, build_page(replay))
+
+
+def report(run: Run | str | os.PathLike[str], path: str | os.PathLike[str], *, simulate: bool = True) -> Path:
+    """Write ``btc report``'s page about ``run`` (a ``Run`` or its directory) to ``path`` (one
+    self-contained .html file: settings, the EA's and the real swarm's curves, Table 2's rows, the
+    champion's tree diagram, reduction and explanation, its behaviour and studies) and return its
+    path. ``simulate=False`` (``--no-sim``) leaves out what needs new simulations. Raises
+    ``BtlangError`` for a directory that is not a run."""
+    from btlang.analysis.report import build_report
+    from btlang.analysis.segments import is_run
+
+    out = check.path("path", path)
+    if type(simulate) is not bool:
+        raise UsageError(f"simulate must be True or False, got {simulate!r:.40}")
+    where = Path(run.directory if isinstance(run, Run) else check.path("run", run))
+    if not where.exists():
+        raise BtlangError(f"{where}: no such file or directory")
+    if not is_run(where):
+        raise BtlangError(f"{where}: not a run directory (no run.sqlite in it)")
+    return _written(out, build_report(where.parent if where.is_file() else where, simulate=simulate))
+
+
+def _written(out: str, page: str) -> Path:
+    from btlang.files import atomic_write
+
     try:
-        atomic_write(out, build_page(replay))
+        atomic_write(out, page)
     except OSError as e:
         raise BtlangError(f"{out}: cannot write: {e.strerror}") from None
     return Path(out)
