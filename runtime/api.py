@@ -16,11 +16,10 @@ import numpy as np
 
 from btlang.ast import Node
 from runtime.config import SimConfig
-from runtime.simulator import EvalResult, Simulator
+from runtime.simulator import EvalResult, Simulator, shared
 from runtime.trajlog import TrajectoryLog
 
 DEFAULT_WORLD = SimConfig()  # nine robots, 60 s, the fast profile, random starts, the built-in model
-_SIMS: dict[tuple, Simulator] = {}
 MIN_SLOTS = 32  # batches are rounded up to a power of two >= this, so small runs share one compiled module
 # More simulations than this run in batches of this size: memory stays bounded whatever --sims
 # asks for, and every simulation's result is the same (randomness is keyed by seed and scenario).
@@ -34,19 +33,14 @@ def slots_for(sims: int) -> int:
     return slots
 
 
-def _simulator(config: SimConfig, sims: int, backend: str, arch: str, count_ticks: bool = False,
-               robot_slots: int | None = None) -> Simulator:
-    """The simulator for ``config`` (or, with ``robot_slots``, the one for every swarm size up to it:
-    ``config`` with ``robot_slots`` robots, each batch's size given at its reset)."""
+def batch_simulator(config: SimConfig, sims: int, backend: str = "bytecode", arch: str = "cpu",
+                    count_ticks: bool = False, robot_slots: int | None = None) -> Simulator:
+    """The shared simulator for batches of up to ``sims`` simulations of ``config`` (its size
+    rounded up by ``slots_for``), or, with ``robot_slots``, the one for every swarm size up to it:
+    ``config`` with ``robot_slots`` robots, each batch's size given at its reset."""
     world = config if robot_slots is None else replace(config, robots=robot_slots)
-    key = (world, slots_for(sims), backend, arch, count_ticks, robot_slots)
-    sim = _SIMS.get(key)
-    if sim is None:
-        sim = _SIMS[key] = Simulator(
-            world, max_sims=slots_for(sims), backend=backend, arch=arch, count_ticks=count_ticks,
-            robot_slots=robot_slots,
-        )
-    return sim
+    return shared(world, slots_for(sims), backend=backend, arch=arch, count_ticks=count_ticks,
+                  robot_slots=robot_slots)
 
 
 def simulate(
@@ -64,7 +58,7 @@ def simulate(
     ``robot_slots`` (at least ``config.robots``): run it in the module built for every swarm size up
     to that many robots, which calls for other sizes share (``btc scale``); the same results."""
     batch = min(sims, MAX_BATCH)
-    sim = _simulator(config, batch, backend, arch, robot_slots=robot_slots)
+    sim = batch_simulator(config, batch, backend, arch, robot_slots=robot_slots)
     parts = []
     for first in range(0, sims, batch):
         ids = np.arange(first, min(first + batch, sims))
@@ -97,7 +91,7 @@ def log_trajectory(
     arch: str = "cpu",
 ) -> TrajectoryLog:
     """The full per-tick log of one simulation of ``tree`` (scenario ``scenario``)."""
-    sim = _simulator(config, 1, backend, arch)
+    sim = batch_simulator(config, 1, backend, arch)
     sim.reset(np.array([scenario]), seed)
     sim.load([tree], np.zeros(1, np.int64))
     log = sim.run_logged(config.ticks)
@@ -115,7 +109,7 @@ def tick_counts(
     from btlang.ast import node_count
 
     batch = min(sims, MAX_BATCH)
-    sim = _simulator(config, batch, "bytecode", "cpu", count_ticks=True)
+    sim = batch_simulator(config, batch, "bytecode", "cpu", count_ticks=True)
     total = np.zeros(node_count(tree), np.int64)
     for first in range(0, sims, batch):
         ids = np.arange(first, min(first + batch, sims))

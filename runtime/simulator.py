@@ -416,3 +416,16 @@ class Simulator:
 
     def zero_counts(self) -> None:
         self.mod.zero_counts()
+
+
+_SHARED: dict[tuple, Simulator] = {}
+
+
+def shared(config: SimConfig, max_sims: int, **options: Any) -> Simulator:
+    """This process's one ``Simulator(config, max_sims, **options)``, built on first use: for
+    callers that run batch after batch on it (``runtime.api``, a study's chunks), each batch
+    resetting and loading it again."""
+    key = (config, max_sims, tuple(sorted(options.items())))
+    if key not in _SHARED:
+        _SHARED[key] = Simulator(config, max_sims, **options)
+    return _SHARED[key]

@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 
 from btlang.errors import BtlangError
 from btlang.parser import parse_program
-from runtime import api
+from runtime import api, simulator
 from runtime.config import MAX_ROBOTS, SimConfig
 from runtime.simulator import Simulator
 
@@ -86,7 +86,7 @@ def test_btc_scale_compiles_one_simulator_for_every_size(monkeypatch):
         built.append((config.robots, kwargs.get("robot_slots")))
         real(self, config, max_sims, *args, **kwargs)
 
-    monkeypatch.setattr(api, "_SIMS", {})
+    monkeypatch.setattr(simulator, "_SHARED", {})  # no simulator built before this test counts
     monkeypatch.setattr(Simulator, "__init__", counting)
     rows = scale(TREES["806768"], [1, 2, 9], 4, 2, SimConfig(seconds=2))
     assert [r["robots"] for r in rows] == [1, 2, 9]

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -98,24 +97,14 @@ def simulate_chunk(tree: Node, config: SimConfig, poses: np.ndarray, first: int,
                    slots: int) -> np.ndarray:
     """f_raw of ``tree`` from each of ``poses`` (scenario ids first, first+1, ...), in a simulator
     of ``slots`` simulations (one per process and configuration, compiled once)."""
-    sim = _simulator(config, slots)
+    from runtime.simulator import shared
+
+    sim = shared(config, slots)
     k = len(poses)
     sim.reset(np.arange(first, first + k), seed)
     sim.load([tree], np.zeros(k, np.int64))
     sim.set_world(poses, np.zeros((k, 2)))
     return np.asarray(sim.run(config.ticks).f_raw, dtype=np.float64)
-
-
-_SIMULATORS: dict[tuple[SimConfig, int], Any] = {}
-
-
-def _simulator(config: SimConfig, slots: int) -> Any:
-    from runtime.simulator import Simulator
-
-    sim = _SIMULATORS.get((config, slots))
-    if sim is None:
-        sim = _SIMULATORS[(config, slots)] = Simulator(config, max_sims=slots)
-    return sim
 
 
 def bin_edges(distance: np.ndarray, bins: int) -> np.ndarray:

@@ -158,26 +158,14 @@ def simulate_chunk(tree: Node, world: SimConfig, robots: int, first: int, count:
     simulator of at least ``slots`` simulations built for every swarm size up to ``world``'s limit
     (one per process and configuration, compiled once): what ``runtime.api.simulate(...,
     robot_slots=)`` gives those scenarios."""
-    sim = _simulator(world, slots)
+    from runtime.api import batch_simulator
+
+    # runtime.api.simulate's own simulator, so a worker finds the local study's compiled module
+    # in Taichi's offline cache
+    sim = batch_simulator(world, slots, robot_slots=world.limits.max_robots)
     ids = np.arange(first, first + count)
     res = sim.evaluate([tree], np.zeros(count, np.int64), ids, seed, robots=robots)
     return np.asarray(res.f_raw, np.float64)
-
-
-_SIMULATORS: dict[tuple[SimConfig, int], Any] = {}
-
-
-def _simulator(world: SimConfig, slots: int) -> Any:
-    """``runtime.api.simulate``'s simulator for batches of ``slots`` (its size rounded as there, so
-    that a worker finds the local study's compiled module in Taichi's offline cache)."""
-    from runtime.api import slots_for
-    from runtime.simulator import Simulator
-
-    most = world.limits.max_robots
-    key = (replace(world, robots=most), slots_for(slots))
-    if key not in _SIMULATORS:
-        _SIMULATORS[key] = Simulator(key[0], max_sims=key[1], robot_slots=most)
-    return _SIMULATORS[key]
 
 
 def superlinear_range(rows: list[dict[str, float | int | bool | None]]) -> tuple[int, int] | None:

@@ -327,19 +327,9 @@ def fitness_chunk(world: Any, slots: int, max_trees: int, arch: str, trees: list
     """``batch_fitness`` of ``trees`` in ``world`` on scenarios first..first+runs-1, in the
     simulator of ``slots`` simulations and ``max_trees`` trees (one per process and configuration,
     compiled once): what ``Fitness`` runs here, and each of its Ray tasks."""
-    return batch_fitness(_simulator(world, slots, max_trees, arch), trees, runs, seed, first)
+    from runtime.simulator import shared
 
-
-_SIMULATORS: dict[tuple[Any, int, int, str], Any] = {}
-
-
-def _simulator(world: Any, slots: int, max_trees: int, arch: str) -> Any:
-    from runtime.simulator import Simulator
-
-    key = (world, slots, max_trees, arch)
-    if key not in _SIMULATORS:
-        _SIMULATORS[key] = Simulator(world, slots, arch=arch, max_trees=max_trees)
-    return _SIMULATORS[key]
+    return batch_fitness(shared(world, slots, arch=arch, max_trees=max_trees), trees, runs, seed, first)
 
 
 # -- the comparison --------------------------------------------------------------------------
