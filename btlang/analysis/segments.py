@@ -35,6 +35,17 @@ def is_run(path: str | Path) -> bool:
     return (p / DB_NAME).is_file() or (p.name == DB_NAME and p.is_file())
 
 
+def run_directory(run: str | Path) -> Path:
+    """The run directory ``run`` names (a directory holding run.sqlite, or that file itself); a
+    BtlangError for a path that does not exist or is not a run."""
+    p = Path(run)
+    if not p.exists():
+        raise BtlangError(f"{run}: no such file or directory")
+    if not is_run(p):
+        raise BtlangError(f"{run}: not a run directory (no run.sqlite in it)")
+    return p.parent if p.is_file() else p
+
+
 def run_segments(run: str | Path) -> list[SegmentRecord]:
     """Every segment of the run in ``run`` (a run directory), metrics where its log exists."""
     store = RunStore.open(run)

@@ -67,17 +67,13 @@ def report(run: Run | str | os.PathLike[str], path: str | os.PathLike[str], *, s
     path. ``simulate=False`` (``--no-sim``) leaves out what needs new simulations. Raises
     ``BtlangError`` for a directory that is not a run."""
     from btlang.analysis.report import build_report
-    from btlang.analysis.segments import is_run
+    from btlang.analysis.segments import run_directory
 
     out = check.path("path", path)
     if type(simulate) is not bool:
         raise UsageError(f"simulate must be True or False, got {simulate!r:.40}")
-    where = Path(run.directory if isinstance(run, Run) else check.path("run", run))
-    if not where.exists():
-        raise BtlangError(f"{where}: no such file or directory")
-    if not is_run(where):
-        raise BtlangError(f"{where}: not a run directory (no run.sqlite in it)")
-    return _written(out, build_report(where.parent if where.is_file() else where, simulate=simulate))
+    directory = run_directory(run.directory if isinstance(run, Run) else check.path("run", run))
+    return _written(out, build_report(directory, simulate=simulate))
 
 
 def _written(out: str, page: str) -> Path:

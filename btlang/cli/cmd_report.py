@@ -26,18 +26,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "segment log is still drawn")
 
 
-def run_directory(run: str) -> Path:
-    """The run directory RUN names (a directory holding run.sqlite, or that file itself)."""
-    from btlang.analysis.segments import is_run
-
-    p = Path(run)
-    if not p.exists():
-        raise BtlangError(f"{run}: no such file or directory")
-    if not is_run(p):
-        raise BtlangError(f"{run}: not a run directory (no run.sqlite in it)")
-    return p.parent if p.is_file() else p
-
-
 def check_writable(output: str) -> None:
     """A one-line error, before any work, when ``output`` cannot be written."""
     out = Path(output)
@@ -52,6 +40,7 @@ def check_writable(output: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from btlang.analysis.report import build_report
+    from btlang.analysis.segments import run_directory
     from btlang.evolution.store import DB_NAME
 
     directory = run_directory(args.run)

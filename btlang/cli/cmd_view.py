@@ -30,8 +30,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from btlang.analysis.replay import build_page, of_log, of_run
-    from btlang.analysis.segments import is_run
-    from btlang.cli.cmd_report import check_writable, run_directory
+    from btlang.analysis.segments import is_run, run_directory
+    from btlang.cli.cmd_report import check_writable
 
     if not os.path.exists(args.source):
         raise BtlangError(f"{args.source}: no such file or directory")
