@@ -61,3 +61,14 @@ def engine(engine: Any, address: Any, engines: tuple[str, ...] = ("local", "ray"
         if engine != "ray":
             raise UsageError("address needs engine='ray'")
     return engine
+
+
+def reachable_engine(value: Any, address: Any) -> str:
+    """``engine(value, address)``, then, with an address, that a cluster answers there (a
+    ``BtlangError`` before any work otherwise): the checks of a study's ``engine=``/``address=``."""
+    chosen = engine(value, address)
+    if address is not None:
+        from btlang.evolution.ray_engine import check_address
+
+        check_address(address)
+    return chosen

@@ -112,11 +112,7 @@ def perturb(trees: Node | Mapping[str, Node], config: SimConfig | None = None, *
     check.whole("bins", bins, high=MAX_BINS)
     check.whole("seed", seed, low=0, high=2**32 - 1)
     spread = _sigma(sigma)
-    check.engine(engine, address)
-    if address is not None:
-        from btlang.evolution.ray_engine import check_address
-
-        check_address(address)
+    check.reachable_engine(engine, address)  # before any simulation
     result = study(list(named.items()), world, sims, bins, spread, seed, engine=engine, address=address)
     fitness = {name: _frozen(f) for name, f in zip(result.names, result.fitness, strict=True)}
     return Perturbation(named, world, seed, spread, _frozen(result.starts.distance), fitness,
@@ -198,10 +194,6 @@ def scale(tree: Node, sizes: Sequence[int] | None = None, config: SimConfig | No
                                                               "btlang.SimConfig(...)")
     check.whole("runs", runs, low=2)
     check.whole("seed", seed, low=0, high=2**32 - 1)
-    check.engine(engine, address)
-    if address is not None:
-        from btlang.evolution.ray_engine import check_address
-
-        check_address(address)
+    check.reachable_engine(engine, address)  # before any simulation
     fitness = simulate_sizes(tree, chosen, runs, seed, world, engine=engine, address=address)
     return Scaling(tree, world, seed, {n: _frozen(f) for n, f in zip(chosen, fitness, strict=True)})

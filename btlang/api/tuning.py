@@ -90,11 +90,7 @@ def tune(tree: Node, config: SimConfig | None = None, *, nodes: Sequence[int] | 
                        resample=bool(resample),
                        compare_seed=check.whole("compare_seed", compare_seed, low=0, high=2**32 - 2),
                        compare_runs=check.whole("compare_runs", compare_runs), name=_argument)
-    check.engine(engine, address)
-    if address:
-        from btlang.evolution.ray_engine import check_address
-
-        check_address(address)  # before any simulation
+    check.reachable_engine(engine, address)  # before any simulation
     done = run_tuning(plan, world, arch=arch, on_generation=progress, engine=engine, address=address)
     rows = tuple((c.name, c.code, c.value, v) for c, v in zip(plan.constants, done.tuned, strict=True))
     return Tuned(done.tree, tree, rows, done.before, done.after, done.comparison, tuple(done.result.history),
