@@ -22,38 +22,43 @@ __version__ = "0.1.0"
 # Each public name and the module of btlang.api that provides it; docs/api.md documents each
 # (tests/test_api.py holds the two together).
 _PROVIDERS = {
-    "parse": "trees", "load": "trees", "to_text": "trees", "reduce": "trees", "equivalent": "trees",
-    "explain": "trees",
-    "simulate": "simulation", "metrics": "simulation", "draw_trails": "simulation", "perturb": "studies",
-    "scale": "studies", "view": "pages", "report": "pages",
+    "parse": "trees", "load": "trees", "to_text": "trees", "outline": "trees", "to_dot": "trees",
+    "tree_stats": "trees", "reduce": "trees", "equivalent": "trees", "explain": "trees", "tick": "tools",
+    "simulate": "simulation", "metrics": "simulation", "draw_trails": "simulation", "coverage": "tools",
+    "generated_code": "tools", "perturb": "studies", "scale": "studies", "view": "pages", "report": "pages",
+    "som": "clustering",
     "evolve": "runs", "open_run": "runs", "experiment": "experiments", "open_experiment": "experiments",
     "tune": "tuning",
     "SimConfig": "simulation", "EAConfig": "runs",
-    "Node": "trees", "Reduced": "trees", "Equivalence": "trees", "Explanation": "trees",
-    "Simulation": "simulation", "TrajectoryLog": "simulation", "Perturbation": "studies",
-    "Scaling": "studies",
+    "Node": "trees", "TreeStats": "trees", "Reduced": "trees", "Equivalence": "trees", "Explanation": "trees",
+    "Tick": "tools", "Simulation": "simulation", "TrajectoryLog": "simulation", "Coverage": "tools",
+    "Perturbation": "studies", "Scaling": "studies", "SOM": "clustering",
     "Generation": "runs", "Run": "runs",
     "Episode": "runs", "Experiment": "experiments", "Tuned": "tuning",
     "BtlangError": "trees", "ParseError": "trees", "UsageError": "trees",
 }
 
 __all__ = [
-    "parse", "load", "to_text", "reduce", "equivalent", "explain",
-    "simulate", "metrics", "draw_trails", "perturb", "scale", "view", "report",
+    "parse", "load", "to_text", "outline", "to_dot", "tree_stats", "reduce", "equivalent", "explain", "tick",
+    "simulate", "metrics", "draw_trails", "coverage", "generated_code", "perturb", "scale", "view", "report",
+    "som",
     "evolve", "open_run", "experiment", "open_experiment", "tune",
     "SimConfig", "EAConfig",
-    "Node", "Reduced", "Equivalence", "Explanation", "Simulation", "TrajectoryLog", "Perturbation", "Scaling",
+    "Node", "TreeStats", "Reduced", "Equivalence", "Explanation", "Tick", "Simulation", "TrajectoryLog",
+    "Coverage", "Perturbation", "Scaling", "SOM",
     "Generation", "Run",
     "Episode", "Experiment", "Tuned",
     "BtlangError", "ParseError", "UsageError",
 ]
 
 if TYPE_CHECKING:
+    from btlang.api.clustering import SOM, som
     from btlang.api.experiments import Experiment, experiment, open_experiment
     from btlang.api.pages import report, view
     from btlang.api.runs import EAConfig, Episode, Generation, Run, evolve, open_run
     from btlang.api.simulation import SimConfig, Simulation, TrajectoryLog, draw_trails, metrics, simulate
     from btlang.api.studies import Perturbation, Scaling, perturb, scale
+    from btlang.api.tools import Coverage, Tick, coverage, generated_code, tick
     from btlang.api.trees import (
         BtlangError,
         Equivalence,
@@ -61,13 +66,17 @@ if TYPE_CHECKING:
         Node,
         ParseError,
         Reduced,
+        TreeStats,
         UsageError,
         equivalent,
         explain,
         load,
+        outline,
         parse,
         reduce,
+        to_dot,
         to_text,
+        tree_stats,
     )
     from btlang.api.tuning import Tuned, tune
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from btlang.cli.cmd_tick import derived_vblue, derived_vprox, sensors_from_json
+from btlang.analysis.ticks import derived_vblue, derived_vprox, sensors_from_json
 from btlang.parser import parse_program
 from runtime import api
 from runtime.config import RobotModel, SimConfig

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from btlang.cli.cmd_coverage import never_ticked, report
+from btlang.analysis.coverage import never_ticked, report
 from btlang.cli.main import main
 from btlang.parser import parse
 from runtime import api

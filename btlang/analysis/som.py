@@ -9,6 +9,10 @@ and sigma) starts from weights drawn from the samples and is trained for a numbe
 updates, the samples presented in a shuffled order; both draws come from the seed, so a seed gives
 one map. Each segment falls in the cell of its best-matching unit (Euclidean distance, first
 cell on ties); cells are numbered row by row from 1 (cell = row * COLS + col + 1).
+
+``map_runs`` is the whole of ``btc som`` and ``btlang.som`` below their arguments and output:
+read the runs' segments, select them (noting the ones left out), train the map; ``cell_rows`` and
+``member_rows`` are the command's two tables.
 """
 
 from __future__ import annotations
@@ -16,16 +20,24 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from btlang.analysis.metrics import METRICS
-from btlang.analysis.segments import SegmentRecord
+from btlang.analysis.metrics import METRICS, UNITS
+from btlang.analysis.progress import progress
+from btlang.analysis.segments import SegmentRecord, is_run, run_segments
+from btlang.analysis.tables import Row
 from btlang.errors import BtlangError
 
 DEFAULT_SIGMA = 1.0  # MiniSom's defaults
 DEFAULT_LEARNING_RATE = 0.5
 ITERATIONS_PER_CELL = 500  # the default training length: 500 updates per map cell (Kohonen's rule)
+DEFAULT_MIN_FITNESS = 0.1  # the paper: the segments with f > 0.1
+MAX_CELLS = 10_000  # a bigger map than segments to put in it is a typing error, and slow
+CELL_COLUMNS = ("cell", "row", "col", "n", "f", *METRICS)
+MEMBER_COLUMNS = ("cell", "run", "segment", "f", "controllers")
 
 
 def standardise(values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -49,6 +61,15 @@ def default_grid(n: int) -> tuple[int, int]:
 
 def default_iterations(rows: int, cols: int) -> int:
     return ITERATIONS_PER_CELL * rows * cols
+
+
+def grid_problem(rows: int, cols: int) -> str | None:
+    """What is wrong with a map of rows x cols cells, or None."""
+    if rows < 1 or cols < 1 or rows * cols < 2:
+        return "a map needs at least 1 row, 1 column and 2 cells"
+    if rows * cols > MAX_CELLS:
+        return f"a map of at most {MAX_CELLS} cells"
+    return None
 
 
 @dataclass(frozen=True)
@@ -255,3 +276,98 @@ def draw(som: SomMap, path: str, title: str | None = None) -> None:
                   frameon=False, title="wedge radius: the cell's mean standardised metric (min..max)")
         ax.set_title(title or f"SOM of {len(som.segments)} segments ({som.rows}x{som.cols} cells)")
         save_figure(fig, path)
+
+
+# -- the command: runs in, a map and its tables out ------------------------------------------------
+
+def read_runs(paths: Sequence[str], bar: bool = True) -> list[SegmentRecord]:
+    """Every segment of the runs (each named as given), every path checked before any is read;
+    with ``bar``, a progress bar over the runs (on a terminal)."""
+    for path in paths:
+        if not Path(path).exists():
+            raise BtlangError(f"{path}: no such file or directory")
+        if not is_run(path):
+            raise BtlangError(f"{path}: not a run directory (no run.sqlite in it)")
+    records: list[SegmentRecord] = []
+    with progress(len(paths), "reading runs", None if bar else False) as advance:
+        for path in paths:
+            segments = run_segments(path)
+            if not segments:
+                raise BtlangError(f"{path}: the run has no real-swarm segments (run with the real swarm on)")
+            records += segments
+            advance()
+    return records
+
+
+def skipped_notes(chosen: Selection, min_fitness: float) -> list[str]:
+    """A line for each kind of segment above the threshold that the map leaves out."""
+    notes = []
+    for skipped, why in ((chosen.without_log, "whose run kept no log"),
+                         (chosen.not_finite, "with a metric that is not a number")):
+        if skipped:
+            listed = ", ".join(f"{s.run} {s.segment}" for s in skipped)
+            notes.append(f"skipped {len(skipped)} segment(s) with f > {min_fitness:g} {why}: {listed}")
+    return notes
+
+
+def clusterable(chosen: Selection, min_fitness: float, runs: int) -> tuple[SegmentRecord, ...]:
+    """The chosen segments; a BtlangError saying why when there are none."""
+    if not chosen.chosen:
+        above = len(chosen.without_log) + len(chosen.not_finite)
+        if above:
+            raise BtlangError(f"none of the {above} segment(s) with f > {min_fitness:g} has "
+                              "measurable metrics (a trajectory log logs/segment_NN.npz of 2+ ticks)")
+        raise BtlangError(f"no segment has f > {min_fitness:g} (of {chosen.considered} segment(s) "
+                          f"in {runs} run(s))")
+    return chosen.chosen
+
+
+def map_runs(paths: Sequence[str], min_fitness: float = DEFAULT_MIN_FITNESS,
+             grid: tuple[int, int] | None = None, iterations: int | None = None, seed: int = 0,
+             sigma: float = DEFAULT_SIGMA, learning_rate: float = DEFAULT_LEARNING_RATE,
+             note: Callable[[str], None] | None = None, bars: bool = True) -> SomMap:
+    """The map of the runs' segments with f > ``min_fitness`` (``btc som``): ``grid`` (rows, cols)
+    defaults to ``default_grid``, ``iterations`` to ``default_iterations``; ``note(line)`` is told
+    of the segments left out before the training; ``bars``: progress bars (on a terminal)."""
+    chosen = select(read_runs(paths, bars), min_fitness)
+    if note is not None:
+        for line in skipped_notes(chosen, min_fitness):
+            note(line)
+    segments = clusterable(chosen, min_fitness, len(paths))
+    rows, cols = grid or default_grid(len(segments))
+    iterations = iterations or default_iterations(rows, cols)
+    with progress(iterations, "training the map", None if bars else False) as advance:
+        return cluster(segments, rows, cols, iterations, seed, sigma, learning_rate, advance)
+
+
+def controller_ids(segment: SegmentRecord) -> list[int]:
+    """The distinct smallest individual ids of the segment's robots' trees, ascending."""
+    return sorted({int(k) for k in segment.ids if k is not None})
+
+
+def member_rows(trained: SomMap) -> list[Row]:
+    """``MEMBER_COLUMNS`` of every clustered segment, cell by cell (``controllers``: a list)."""
+    return [{"cell": c.number, "run": s.run, "segment": s.segment, "f": s.f_real,
+             "controllers": controller_ids(s)}
+            for c in trained.cells() for s in (trained.segments[i] for i in c.members)]
+
+
+def cell_rows(trained: SomMap) -> list[Row]:
+    """``CELL_COLUMNS`` of every cell: its place, members, mean f and mean raw metrics."""
+    return [{"cell": c.number, "row": c.row, "col": c.col, "n": len(c.members), "f": c.mean_f,
+             **(c.mean_metrics or dict.fromkeys(METRICS))} for c in trained.cells()]
+
+
+def figure_title(trained: SomMap, min_fitness: float) -> str:
+    return (f"SOM of {len(trained.segments)} segments with f > {min_fitness:g} "
+            f"({trained.rows}x{trained.cols} cells)")
+
+
+def description(trained: SomMap, min_fitness: float) -> dict[str, Any]:
+    """The map's settings and standardisation, as ``btc som --json`` records them."""
+    return {"map": {"rows": trained.rows, "cols": trained.cols, "iterations": trained.iterations,
+                    "seed": trained.seed, "sigma": trained.sigma, "learning_rate": trained.learning_rate,
+                    "min_fitness": min_fitness, "quantization_error": trained.quantization_error()},
+            "standardisation": {"mean": dict(zip(METRICS, trained.mean.tolist(), strict=True)),
+                                "std": dict(zip(METRICS, trained.std.tolist(), strict=True))},
+            "units": UNITS}

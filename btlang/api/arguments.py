@@ -4,6 +4,7 @@ never sees an ``AttributeError`` or ``KeyError`` from deep inside a stage."""
 
 from __future__ import annotations
 
+import math
 import os
 from typing import Any
 
@@ -34,6 +35,27 @@ def number(name: str, value: Any, low: float, high: float) -> float:
     if type(value) not in (int, float) or not low <= value <= high:
         raise UsageError(f"{name} must be a number in [{low:g}, {high:g}], got {value!r:.40}")
     return float(value)
+
+
+def finite(name: str, value: Any) -> float:
+    """``value`` as a float if it is a finite real number."""
+    if type(value) not in (int, float) or not math.isfinite(value):
+        raise UsageError(f"{name} must be a finite number, got {value!r:.40}")
+    return float(value)
+
+
+def positive(name: str, value: Any) -> float:
+    """``value`` as a float if it is a finite real number above 0."""
+    if type(value) not in (int, float) or not (math.isfinite(value) and value > 0):
+        raise UsageError(f"{name} must be a positive number, got {value!r:.40}")
+    return float(value)
+
+
+def flag(name: str, value: Any) -> bool:
+    """``value`` if it is True or False."""
+    if type(value) is not bool:
+        raise UsageError(f"{name} must be True or False, got {value!r:.40}")
+    return value
 
 
 def path(name: str, value: Any) -> str:

@@ -1,7 +1,8 @@
-"""Trees as values: read, print, reduce, compare and explain them (``btlang.parse``, ``load``,
-``to_text``, ``reduce``, ``equivalent``, ``explain``; docs/api.md).
+"""Trees as values: read, print, measure, reduce, compare and explain them (``btlang.parse``,
+``load``, ``to_text``, ``outline``, ``to_dot``, ``tree_stats``, ``reduce``, ``equivalent``,
+``explain``; docs/api.md).
 
-Each function does what the ``btc`` subcommand of the same name does (``check``/``fmt``,
+Each function does what a ``btc`` subcommand does (``check``/``fmt``, ``show``, ``check``,
 ``reduce``, ``equiv``, ``explain``) and returns values instead of printing. Bad input is a
 ``BtlangError``: ``ParseError`` (``FILE:LINE:COL: error: MESSAGE``) for bad tree text,
 ``UsageError`` for an argument of the wrong kind or out of range.
@@ -16,18 +17,21 @@ from typing import TYPE_CHECKING, Any
 
 from btlang.api import arguments as check
 from btlang.ast import Node, node_count
+from btlang.ast import depth as depth_of
 from btlang.errors import BtlangError, ParseError, UsageError
 from btlang.parser import parse as _parse
 from btlang.parser import parse_file as _parse_file
 from btlang.parser import to_text as _to_text
+from btlang.parser.outline import dot_lines, outline_lines
 from btlang.parser.printer import WIDTH
 
 if TYPE_CHECKING:
     from btlang.explainer.law import Law
     from runtime.config import SimConfig
 
-__all__ = ["BtlangError", "Equivalence", "Explanation", "Node", "ParseError", "Reduced", "UsageError",
-           "equivalent", "explain", "load", "parse", "reduce", "to_text"]
+__all__ = ["BtlangError", "Equivalence", "Explanation", "Node", "ParseError", "Reduced", "TreeStats",
+           "UsageError", "equivalent", "explain", "load", "outline", "parse", "reduce", "to_dot", "to_text",
+           "tree_stats"]
 
 STEP_LIMIT = 10_000  # btlang.reducer.DEFAULT_STEP_LIMIT (not imported here: the reducer loads numpy)
 
@@ -59,6 +63,40 @@ def to_text(tree: Node, width: int = WIDTH) -> str:
     """The canonical text of ``tree`` (what ``btc fmt`` prints), lines at most ``width``
     characters where the tree allows; ``parse(to_text(t)) == t`` for every tree ``t``."""
     return _to_text(check.tree("tree", tree), check.whole("width", width))
+
+
+def outline(tree: Node) -> str:
+    """``tree`` as ``btc show`` prints it: a numbered outline like the paper's Figure 2, one node
+    per line (its parameters after it, children indented two spaces under their parent); line N is
+    the node with preorder index N-1 (``Tick.acting``, trajectory logs, ``coverage``). No final
+    newline: ``print(outline(tree))`` prints what ``btc show`` does."""
+    return "\n".join(outline_lines(check.tree("tree", tree)))
+
+
+def to_dot(tree: Node) -> str:
+    """``tree`` as a Graphviz digraph (``btc show --format dot``), node ``nI`` the node with
+    preorder index I, coloured by node group; ``dot -Tsvg`` draws it. No final newline, as
+    ``outline``."""
+    return "\n".join(dot_lines(check.tree("tree", tree)))
+
+
+@dataclass(frozen=True)
+class TreeStats:
+    """What ``tree_stats`` returns: ``nodes`` (every node, defines expanded: what a robot runs) and
+    ``depth`` (a leaf alone is depth 1). ``str()``: ``N nodes, depth D``, as ``btc check`` says."""
+
+    nodes: int
+    depth: int
+
+    def __str__(self) -> str:
+        return f"{self.nodes} nodes, depth {self.depth}"
+
+
+def tree_stats(tree: Node) -> TreeStats:
+    """``tree``'s node count and depth, the figures ``btc check`` prints for a good file
+    (``FILE: ok, N nodes, depth D``)."""
+    check.tree("tree", tree)
+    return TreeStats(node_count(tree), depth_of(tree))
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,8 @@ its parameters after it, children indented two spaces under their parent.
 Line N is the node with preorder index N-1, the index that ``btc tick``'s
 ``acting`` column, trajectory logs and ``btc coverage`` use. ``dot`` is a
 Graphviz digraph (``btc show FILE --format dot | dot -Tsvg > tree.svg``); its
-node ids are the same preorder indices.
+node ids are the same preorder indices. Both are ``btlang.parser.outline``'s
+(``btlang.outline``, ``btlang.to_dot``).
 """
 
 from __future__ import annotations
@@ -13,37 +14,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from btlang.ast import Node, flatten, iter_with_paths
-from btlang.nodes import ACTION, COMPOSITE, CONSTANT, DECORATOR, QUERY
-from btlang.parser import node_label, parse_file
-
-INDENT = "  "
-# Graphviz node attributes per node group
-DOT_STYLE = {
-    COMPOSITE: 'shape=box, style="rounded,filled", fillcolor="#dde7f5"',
-    DECORATOR: 'shape=hexagon, style=filled, fillcolor="#eeeeee"',
-    ACTION: 'shape=box, style=filled, fillcolor="#e2f2dc"',
-    QUERY: 'shape=ellipse, style=filled, fillcolor="#fbf0d0"',
-    CONSTANT: "shape=plaintext",
-}
-
-
-def outline_lines(tree: Node) -> list[str]:
-    rows = [(len(path), n) for path, n in iter_with_paths(tree)]
-    digits = len(str(len(rows)))
-    return [f"{i + 1:>{digits}}  {INDENT * level}{node_label(n)}" for i, (level, n) in enumerate(rows)]
-
-
-def dot_lines(tree: Node, name: str = "tree") -> list[str]:
-    flat = flatten(tree)
-    out = [f'digraph "{name}" {{', '  node [fontname="Helvetica"];', "  edge [arrowhead=none];"]
-    for f in flat:
-        text = node_label(f.node).replace("\\", "\\\\").replace('"', '\\"')
-        out.append(f'  n{f.index} [label="{text}", {DOT_STYLE[f.node.kind.group]}];')
-    for f in flat:
-        out.extend(f"  n{f.index} -> n{c};" for c in f.children)
-    out.append("}")
-    return out
+from btlang.parser import parse_file
+from btlang.parser.outline import dot_lines, outline_lines
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
