@@ -20,26 +20,19 @@ from runtime.simulator import EvalResult, Simulator, shared
 from runtime.trajlog import TrajectoryLog
 
 DEFAULT_WORLD = SimConfig()  # nine robots, 60 s, the fast profile, random starts, the built-in model
-MIN_SLOTS = 32  # batches are rounded up to a power of two >= this, so small runs share one compiled module
 # More simulations than this run in batches of this size: memory stays bounded whatever --sims
 # asks for, and every simulation's result is the same (randomness is keyed by seed and scenario).
 MAX_BATCH = 16384
 
 
-def slots_for(sims: int) -> int:
-    slots = MIN_SLOTS
-    while slots < sims:
-        slots *= 2
-    return slots
-
-
 def batch_simulator(config: SimConfig, sims: int, backend: str = "bytecode", arch: str = "cpu",
                     count_ticks: bool = False, robot_slots: int | None = None) -> Simulator:
     """The shared simulator for batches of up to ``sims`` simulations of ``config`` (its size
-    rounded up by ``slots_for``), or, with ``robot_slots``, the one for every swarm size up to it:
-    ``config`` with ``robot_slots`` robots, each batch's size given at its reset."""
+    rounded up to its capacity class, ``runtime.simulator.capacity``), or, with ``robot_slots``,
+    the one for every swarm size up to it: ``config`` with ``robot_slots`` robots, each batch's
+    size given at its reset."""
     world = config if robot_slots is None else replace(config, robots=robot_slots)
-    return shared(world, slots_for(sims), backend=backend, arch=arch, count_ticks=count_ticks,
+    return shared(world, sims, backend=backend, arch=arch, count_ticks=count_ticks,
                   robot_slots=robot_slots)
 
 

@@ -60,7 +60,7 @@ def run_histories(
     mod = sim.mod
     out: list[list[HarnessTick]] = [[] for _ in range(n)]
     for t in range(max(len(h) for h in histories)):
-        sens, prox, blue = _sensor_arrays(histories, t, slots)
+        sens, prox, blue = _sensor_arrays(histories, t, sim.max_sims)
         mod.sens.from_numpy(sens)
         mod.prox.from_numpy(prox)
         mod.blue.from_numpy(blue)

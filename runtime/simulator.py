@@ -45,7 +45,23 @@ BACKENDS = ("bytecode", "specialised")
 # Mesa's software Vulkan driver ends a shader after this many loop iterations over all its loops
 # (LP_MAX_TGSI_LOOP_ITERATIONS), without an error: GPU launches are sized to stay below it.
 LOOP_BUDGET = 65535
+# A module's fields hold a whole capacity class of simulations and trees: a power of two from
+# MIN_CAPACITY up to CAPACITY_STEP, then a multiple of CAPACITY_STEP. So callers asking for 3, 12 or
+# 30 simulations of one world share one compiled module (a compile costs seconds; the unused slots
+# cost only memory, since every kernel runs to the batch's own count).
+MIN_CAPACITY = 32
+CAPACITY_STEP = 1024
 _MODULES: dict[tuple, object] = {}
+
+
+def capacity(n: int) -> int:
+    """The capacity class that holds ``n`` (>= 1) simulations or trees."""
+    if n > CAPACITY_STEP:
+        return -(-n // CAPACITY_STEP) * CAPACITY_STEP
+    size = MIN_CAPACITY
+    while size < n:
+        size *= 2
+    return size
 
 
 @dataclass
@@ -96,7 +112,13 @@ class Simulator:
         max_trees: int | None = None,
         count_ticks: bool = False,
         robot_slots: int | None = None,
+        exact: bool = False,
     ):
+        """A simulator for up to ``max_sims`` simulations of ``max_trees`` (default ``max_sims``)
+        distinct trees, rounded up to their capacity class (``capacity``; ``max_sims`` and
+        ``max_trees`` then say what it holds), so that simulators of one world share a compiled
+        module and its fields; ``exact``: exactly that many, for a caller that keeps its state
+        between runs (the real swarm) and so must not share fields with another simulator."""
         if backend not in BACKENDS:
             raise BtlangError(f"unknown backend {backend!r} (choose from {', '.join(BACKENDS)})")
         if max_sims < 1:
@@ -112,13 +134,14 @@ class Simulator:
         # the world the module is built for: config itself, or its world with robot_slots robots
         self._module_config = replace(config, robots=self.robot_slots) if self.robots_vary else config
         self._sized: dict[int, SimConfig] = {config.robots: config}  # the world per swarm size
-        self.max_sims = max_sims
-        self.max_trees = max_trees or max_sims
+        size = (lambda n: n) if exact else capacity
+        self.max_sims = size(max_sims)
+        self.max_trees = size(max_trees or max_sims)
         self.backend = backend
         self.count_ticks = count_ticks
         self.mod: Any = None  # the generated Taichi module (fields and kernels)
         if backend == "bytecode":
-            self.mod = _get_module(self._module_config, max_sims, self.max_trees, count_ticks,
+            self.mod = _get_module(self._module_config, self.max_sims, self.max_trees, count_ticks,
                                    bytecode.interpreter_source(), self.robots_vary, arch)
         self.n_sims = 0
         self.seed = 0
@@ -425,7 +448,7 @@ def shared(config: SimConfig, max_sims: int, **options: Any) -> Simulator:
     """This process's one ``Simulator(config, max_sims, **options)``, built on first use: for
     callers that run batch after batch on it (``runtime.api``, a study's chunks), each batch
     resetting and loading it again."""
-    key = (config, max_sims, tuple(sorted(options.items())))
+    key = (config, capacity(max_sims), tuple(sorted(options.items())))
     if key not in _SHARED:
         _SHARED[key] = Simulator(config, max_sims, **options)
     return _SHARED[key]

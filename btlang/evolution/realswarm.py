@@ -79,7 +79,7 @@ class RealSwarm:
         self.config = config
         self.sim_config = config.reality()
         self.simulator = Simulator(self.sim_config, 1, backend=config.backend, arch=config.arch,
-                                   max_trees=config.robots)
+                                   max_trees=config.robots, exact=True)  # its state lives on
         self.ticks = self.sim_config.ticks
         self.scenario = real_scenario_id(config.seed)
         self.log_dir = Path(log_dir) if log_dir is not None else None
