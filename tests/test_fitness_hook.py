@@ -234,3 +234,49 @@ def test_the_papers_f_evo_as_a_function_evolves_the_default_run_and_bad_function
     with pytest.raises(btlang.UsageError, match="fitness must be a function of one btlang.Episode"):
         btlang.evolve(CONFIG, tmp_path / "x", fitness=0.5)  # type: ignore[arg-type]
     assert not (tmp_path / "x").exists()
+
+
+def stop_after(n: int):
+    """A progress callback that stops the run after its first ``n`` generations."""
+    return lambda generation: generation.generation + 1 < n
+
+
+def test_resume_continues_a_stopped_run_to_the_run_that_never_stopped_with_its_own_fitness(tmp_path):
+    from runwatch import generations, rows
+
+    config = CONFIG.with_overrides(generations=3)
+    whole = btlang.evolve(config, tmp_path / "whole", fresh=4, fitness=mean_final_robot_x)
+    stopped = btlang.evolve(config, tmp_path / "stopped", fresh=4, fitness=mean_final_robot_x,
+                            progress=stop_after(1))
+    assert stopped.status == "interrupted" and stopped.generations == 1
+    where = tmp_path / "stopped"
+    with pytest.raises(btlang.BtlangError) as without:
+        btlang.resume(where, fresh=4)
+    assert str(without.value) == (f"{where}: evolved for a fitness of its own ({stopped.fitness}); it cannot "
+                                  "continue with no fitness function")
+    with pytest.raises(btlang.BtlangError, match="it cannot continue with fitness=.*<lambda>"):
+        btlang.resume(where, fresh=4, fitness=lambda e: 0.0)
+    assert btlang.open_run(where).generations == 1  # the refusals changed nothing
+    done = btlang.resume(where, fresh=4, fitness=mean_final_robot_x)
+    assert done.status == "finished" and done.fitness == whole.fitness
+    assert generations(where) == generations(tmp_path / "whole")
+    query = "SELECT island, generation, slot, individual_id, n_evals, mean, var FROM population " \
+            "ORDER BY island, generation, slot"
+    assert rows(where / "run.sqlite", query) == rows(tmp_path / "whole" / "run.sqlite", query)
+    assert [(r.id, r.mean) for r in done.fresh] == [(r.id, r.mean) for r in whole.fresh]
+    assert (where / "best.bt").read_text() == (tmp_path / "whole" / "best.bt").read_text()
+
+
+def test_a_run_of_the_papers_fitness_resumes_only_without_a_function(tmp_path):
+    run = btlang.evolve(CONFIG, tmp_path / "paper", fresh=0, progress=stop_after(1))
+    with pytest.raises(btlang.BtlangError, match="evolved for the paper's fitness; it cannot continue with "
+                                                 "fitness=test_fitness_hook.mean_final_robot_x"):
+        btlang.resume(run.directory, fitness=mean_final_robot_x)
+    assert btlang.resume(run.directory, fresh=0).generations == CONFIG.total_generations
+    with pytest.raises(btlang.BtlangError, match="no run store here"):
+        btlang.resume(tmp_path)
+    (run.directory / "checkpoint.json").unlink()
+    with pytest.raises(btlang.BtlangError, match="no checkpoint here"):
+        btlang.resume(run.directory)
+    with pytest.raises(btlang.UsageError, match="fresh must be a whole number"):
+        btlang.resume(run.directory, fresh=1.5)

@@ -32,9 +32,10 @@ if TYPE_CHECKING:
 
     from btlang.analysis.segments import SegmentRecord
     from btlang.evolution.fresh import FreshResult
-    from btlang.evolution.run import GenerationSummary
+    from btlang.evolution.run import Evolution, GenerationSummary
+    from btlang.evolution.store import RunStore
 
-__all__ = ["EAConfig", "Episode", "Generation", "Run", "evolve", "open_run"]
+__all__ = ["EAConfig", "Episode", "Generation", "Run", "evolve", "open_run", "resume"]
 
 TABLES = ("population", "generations", "individuals", "migrations", "fresh")
 PAPER_FITNESS = "paper"  # Run.fitness of a run evolved for the paper's f_evo (no "fitness" in its store)
@@ -211,12 +212,11 @@ def evolve(config: EAConfig, directory: str | os.PathLike[str], *,
     ``Episode`` (higher is fitter), used by the EA instead of the paper's f_evo and by the fresh
     evaluation instead of f_raw, so it also picks the champion; the real swarm's segments keep the
     paper's f_real. An exception it raises propagates as it is; ``btc evolve --resume`` cannot
-    continue such a run (the store names the function but cannot hold it). Raises ``BtlangError``
+    continue such a run (the store names the function but cannot hold it): ``resume(directory,
+    fitness=f)`` does. Raises ``BtlangError``
     for bad settings, a directory that already holds a run, or a fitness result that is not a
     finite real number."""
     from btlang.evolution.episode import fitness_name
-    from btlang.evolution.fresh import fresh_evaluate
-    from btlang.evolution.results import write_results
     from btlang.evolution.run import CHECKPOINT, Evolution, default_evaluator
     from btlang.evolution.store import DB_NAME, RunStore
 
@@ -240,6 +240,15 @@ def evolve(config: EAConfig, directory: str | os.PathLike[str], *,
     except BaseException:
         store.close("failed")
         raise
+    return _run_to_end(evo, store, out, progress, fresh, fitness, named)
+
+
+def _run_to_end(evo: Evolution, store: RunStore, out: Path, progress: Callable[[Generation], object] | None,
+                fresh: int, fitness: Callable[[Episode], float] | None, named: str | None) -> Run:
+    """``evolve``'s and ``resume``'s end: the generations (``progress`` may stop them), then the
+    fresh evaluation and best.bt, even when stopped; the run as a ``Run``."""
+    from btlang.evolution.results import finish_run
+
     stop = False
 
     def step(summary: GenerationSummary) -> None:
@@ -247,23 +256,53 @@ def evolve(config: EAConfig, directory: str | os.PathLike[str], *,
         if progress is not None and progress(_from_summary(summary)) is False:
             stop = True
 
-    status = "failed"
-    try:
-        evo.run(progress=step, should_stop=lambda: stop)
-        status = "finished" if evo.done else "interrupted"
-    except KeyboardInterrupt:
-        status = "interrupted"
-        raise
-    finally:
-        evo.close()
-        store.close(status)
-    best = None
-    if fresh:
-        reader = RunStore.open(out)
-        try:
-            results = fresh_evaluate(reader, n=fresh, fitness=fitness)
-        finally:
-            reader.close(None)
-        best = results[0] if results else None
-    write_results(evo, out, best, named)
+    finish_run(evo, store, out, fresh=fresh, progress=step, should_stop=lambda: stop, fitness=fitness,
+               named=named, results_when_stopped=True)
     return open_run(out)
+
+
+def resume(directory: str | os.PathLike[str], *, progress: Callable[[Generation], object] | None = None,
+           fresh: int = 256, fitness: Callable[[Episode], float] | None = None,
+           generations: int | None = None, minutes: float | None = None) -> Run:
+    """Continue the run in ``directory`` from its checkpoint (``btc evolve --resume DIR``), to its
+    end or to ``generations`` in all (or ``minutes`` of experiment time), with ``progress`` and
+    ``fresh`` as for ``evolve``; the same run as one that never stopped, and the run as a ``Run``.
+
+    A run evolved for a fitness of your own (``evolve(..., fitness=f)``; ``Run.fitness`` names it)
+    continues only with that function again as ``fitness`` (its module and name must be the ones
+    the store recorded), and a run of the paper's fitness only without one. A run that exchanges
+    migrants over the network continues only with ``btc evolve --resume``. Raises ``BtlangError``
+    for a directory without a checkpoint, a damaged one or such a mismatch."""
+    from btlang.evolution.episode import fitness_name
+    from btlang.evolution.run import Evolution, default_evaluator, saved_network
+    from btlang.evolution.store import RunStore
+
+    out = Path(check.path("directory", directory))
+    check.whole("fresh", fresh, low=0)
+    if generations is not None:
+        check.whole("generations", generations)
+    if minutes is not None:
+        check.number("minutes", minutes, 0.0, 1e7)
+    if progress is not None and not callable(progress):
+        raise UsageError(f"progress must be a function of one Generation, got {type(progress).__name__}")
+    if fitness is not None and not callable(fitness):
+        raise UsageError("fitness must be a function of one btlang.Episode returning a number, "
+                         f"got {type(fitness).__name__}")
+    if saved_network(out) is not None:
+        raise BtlangError(f"{out}: exchanges migrants over the network; continue it with "
+                          f"btc evolve --resume {out}")
+    store = RunStore.open(out)
+    try:
+        named = store.config.get("fitness")
+        given = None if fitness is None else fitness_name(fitness)
+        if named != given:
+            was = "the paper's fitness" if named is None else f"a fitness of its own ({str(named)[:80]})"
+            now = "no fitness function" if given is None else f"fitness={given[len('custom: '):]}"
+            raise BtlangError(f"{out}: evolved for {was}; it cannot continue with {now}")
+        config = EAConfig.from_dict(store.config)
+        evo = Evolution.resume(out, default_evaluator(config, fitness), store=store, generations=generations,
+                               minutes=minutes)
+    except BaseException:
+        store.close(None)
+        raise
+    return _run_to_end(evo, store, out, progress, fresh, fitness, named)

@@ -211,8 +211,7 @@ def run_one(config: EAConfig, directory: Path, fresh: int, should_stop: Callable
     checkpoint, or leave it when finished; then the fresh evaluation and best.bt, as ``btc
     evolve`` ends. ``progress(summary)`` follows each generation. Returns "finished", or
     "interrupted" when ``should_stop()`` stopped it."""
-    from btlang.evolution.fresh import fresh_evaluate
-    from btlang.evolution.results import write_results
+    from btlang.evolution.results import finish_run
     from btlang.evolution.run import Evolution
     from btlang.evolution.store import DB_NAME, RunStore
 
@@ -238,22 +237,4 @@ def run_one(config: EAConfig, directory: Path, fresh: int, should_stop: Callable
         except BaseException:
             store.close(None)
             raise
-    status = "failed"
-    try:
-        evo.run(progress=progress, should_stop=should_stop)
-        status = "finished" if evo.done else "interrupted"
-    finally:
-        evo.close()
-        store.close(status if status != "finished" else "running")
-    if status != "finished":
-        return status
-    best = None
-    reader = RunStore.open(directory)
-    try:
-        if fresh:
-            results = fresh_evaluate(reader, n=fresh)
-            best = results[0] if results else None
-        write_results(evo, directory, best)
-    finally:
-        reader.close("finished")
-    return "finished"
+    return finish_run(evo, store, directory, fresh=fresh, progress=progress, should_stop=should_stop)

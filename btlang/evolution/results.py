@@ -8,12 +8,15 @@ Its header says which, with the figures; ``best.reduced.bt`` is its reduction
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 from btlang.ast import with_prefix
+from btlang.evolution.episode import Fitness
 from btlang.evolution.fresh import FreshResult
 from btlang.evolution.individual import Individual
-from btlang.evolution.run import Evolution, write_atomic
+from btlang.evolution.run import Evolution, GenerationSummary, write_atomic
+from btlang.evolution.store import RunStore
 from btlang.parser import parse, to_text
 from btlang.reducer import reduce_tree
 
@@ -57,3 +60,38 @@ def write_results(evo: Evolution, out: Path, fresh: FreshResult | None = None,
     reduced = reduce_tree(full).tree
     write_atomic(reduced_path, header(f"reduction ({how})") + to_text(reduced) + "\n")
     return best, best_path, reduced_path, how
+
+
+def finish_run(evo: Evolution, store: RunStore, out: Path, *, fresh: int,
+               progress: Callable[[GenerationSummary], None] | None = None,
+               should_stop: Callable[[], bool] | None = None, fitness: Fitness | None = None,
+               named: str | None = None, results_when_stopped: bool = False) -> str:
+    """Run ``evo`` (started or resumed on ``store``) to its end, then evaluate its candidates afresh
+    on ``fresh`` held-out scenarios each (0: skip) and write ``best.bt`` and ``best.reduced.bt``;
+    the store says ``finished`` only once they are written, so a run stopped in between resumes
+    to them. Returns ``finished``, or ``interrupted`` when ``should_stop()`` stopped it (then the
+    results are written too with ``results_when_stopped``, from what the run has so far).
+    ``fitness``/``named``: the run's own fitness function and the store's name of it."""
+    from btlang.evolution.fresh import fresh_evaluate
+
+    status = "failed"
+    try:
+        evo.run(progress=progress, should_stop=should_stop)
+        status = "finished" if evo.done else "interrupted"
+    except KeyboardInterrupt:
+        status = "interrupted"
+        raise
+    finally:
+        evo.close()
+        store.close("running" if status == "finished" else status)
+    if status != "finished" and not results_when_stopped:
+        return status
+    reader = RunStore.open(out)
+    closing: str | None = None
+    try:
+        results = fresh_evaluate(reader, n=fresh, fitness=fitness) if fresh else []
+        write_results(evo, out, results[0] if results else None, named)
+        closing = "finished" if status == "finished" else None
+    finally:
+        reader.close(closing)
+    return status
