@@ -27,7 +27,8 @@ _PROVIDERS = {
     "simulate": "simulation", "metrics": "simulation", "draw_trails": "simulation", "coverage": "tools",
     "generated_code": "tools", "perturb": "studies", "scale": "studies", "view": "pages", "report": "pages",
     "som": "clustering",
-    "evolve": "runs", "resume": "runs", "open_run": "runs", "experiment": "experiments",
+    "evolve": "runs", "resume": "runs", "open_run": "runs", "evaluate_fresh": "runs", "make_keys": "runs",
+    "experiment": "experiments",
     "open_experiment": "experiments",
     "tune": "tuning",
     "SimConfig": "simulation", "EAConfig": "runs",
@@ -43,7 +44,8 @@ __all__ = [
     "parse", "load", "to_text", "outline", "to_dot", "tree_stats", "reduce", "equivalent", "explain", "tick",
     "simulate", "metrics", "draw_trails", "coverage", "generated_code", "perturb", "scale", "view", "report",
     "som",
-    "evolve", "resume", "open_run", "experiment", "open_experiment", "tune",
+    "evolve", "resume", "open_run", "evaluate_fresh", "make_keys", "experiment", "open_experiment",
+    "tune",
     "SimConfig", "EAConfig",
     "Node", "TreeStats", "Reduced", "Equivalence", "Explanation", "Tick", "Simulation", "TrajectoryLog",
     "Coverage", "Perturbation", "Scaling", "SOM",
@@ -56,7 +58,17 @@ if TYPE_CHECKING:
     from btlang.api.clustering import SOM, som
     from btlang.api.experiments import Experiment, experiment, open_experiment
     from btlang.api.pages import report, view
-    from btlang.api.runs import EAConfig, Episode, Generation, Run, evolve, open_run, resume
+    from btlang.api.runs import (
+        EAConfig,
+        Episode,
+        Generation,
+        Run,
+        evaluate_fresh,
+        evolve,
+        make_keys,
+        open_run,
+        resume,
+    )
     from btlang.api.simulation import SimConfig, Simulation, TrajectoryLog, draw_trails, metrics, simulate
     from btlang.api.studies import Perturbation, Scaling, perturb, scale
     from btlang.api.tools import Coverage, Tick, coverage, generated_code, tick

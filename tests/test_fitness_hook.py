@@ -280,3 +280,35 @@ def test_a_run_of_the_papers_fitness_resumes_only_without_a_function(tmp_path):
         btlang.resume(run.directory)
     with pytest.raises(btlang.UsageError, match="fresh must be a whole number"):
         btlang.resume(run.directory, fresh=1.5)
+
+
+def test_evaluate_fresh_records_a_new_evaluation_as_btc_runs_best_fresh_does(tmp_path, capsys):
+    run = btlang.evolve(CONFIG, tmp_path / "own", fresh=4, fitness=mean_final_robot_x)
+    with pytest.raises(btlang.BtlangError, match="it cannot be evaluated afresh with no fitness function"):
+        btlang.evaluate_fresh(run, n=3)
+    again = btlang.evaluate_fresh(run, n=3, start="left", fitness=mean_final_robot_x)
+    assert [r.mean for r in again] == sorted((r.mean for r in again), reverse=True)
+    assert {r.n for r in again} == {3} and {r.start for r in again} == {"left"}
+    assert {r.id for r in again} == {r.id for r in run.fresh}  # the same candidates, scored afresh
+    reread = btlang.open_run(run.directory)
+    assert [(r.id, r.mean) for r in reread.fresh] == [(r.id, r.mean) for r in again]
+    assert reread.status == "finished"
+    paper = btlang.evolve(CONFIG, tmp_path / "paper", fresh=0)
+    mine = btlang.evaluate_fresh(paper.directory, n=4)
+    assert main(["runs", "best", str(paper.directory), "--fresh", "4", "--json"]) == 0
+    import json
+    assert json.loads(capsys.readouterr().out)["fresh"]["mean"] == mine[0].mean
+    with pytest.raises(btlang.UsageError, match="start must be one of random, left, mixed"):
+        btlang.evaluate_fresh(paper.directory, start="right")
+
+
+def test_make_keys_writes_a_pair_that_a_networked_run_loads_and_never_replaces_it(tmp_path):
+    from btlang.evolution.transport import load_keys
+
+    secret = btlang.make_keys(tmp_path / "keys")
+    assert secret == tmp_path / "keys" / "swarm.key_secret" and (secret.stat().st_mode & 0o777) == 0o600
+    assert load_keys(tmp_path / "keys") is not None
+    before = secret.read_bytes()
+    with pytest.raises(btlang.BtlangError, match="already holds swarm keys; refusing to replace them"):
+        btlang.make_keys(tmp_path / "keys")
+    assert secret.read_bytes() == before

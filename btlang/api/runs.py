@@ -35,7 +35,8 @@ if TYPE_CHECKING:
     from btlang.evolution.run import Evolution, GenerationSummary
     from btlang.evolution.store import RunStore
 
-__all__ = ["EAConfig", "Episode", "Generation", "Run", "evolve", "open_run", "resume"]
+__all__ = ["EAConfig", "Episode", "Generation", "Run", "evaluate_fresh", "evolve", "make_keys", "open_run",
+           "resume"]
 
 TABLES = ("population", "generations", "individuals", "migrations", "fresh")
 PAPER_FITNESS = "paper"  # Run.fitness of a run evolved for the paper's f_evo (no "fitness" in its store)
@@ -273,7 +274,6 @@ def resume(directory: str | os.PathLike[str], *, progress: Callable[[Generation]
     the store recorded), and a run of the paper's fitness only without one. A run that exchanges
     migrants over the network continues only with ``btc evolve --resume``. Raises ``BtlangError``
     for a directory without a checkpoint, a damaged one or such a mismatch."""
-    from btlang.evolution.episode import fitness_name
     from btlang.evolution.run import Evolution, default_evaluator, saved_network
     from btlang.evolution.store import RunStore
 
@@ -293,12 +293,7 @@ def resume(directory: str | os.PathLike[str], *, progress: Callable[[Generation]
                           f"btc evolve --resume {out}")
     store = RunStore.open(out)
     try:
-        named = store.config.get("fitness")
-        given = None if fitness is None else fitness_name(fitness)
-        if named != given:
-            was = "the paper's fitness" if named is None else f"a fitness of its own ({str(named)[:80]})"
-            now = "no fitness function" if given is None else f"fitness={given[len('custom: '):]}"
-            raise BtlangError(f"{out}: evolved for {was}; it cannot continue with {now}")
+        named = _same_fitness(store, fitness, out, "continue")
         config = EAConfig.from_dict(store.config)
         evo = Evolution.resume(out, default_evaluator(config, fitness), store=store, generations=generations,
                                minutes=minutes)
@@ -306,3 +301,58 @@ def resume(directory: str | os.PathLike[str], *, progress: Callable[[Generation]
         store.close(None)
         raise
     return _run_to_end(evo, store, out, progress, fresh, fitness, named)
+
+
+def _same_fitness(store: RunStore, fitness: Callable[[Episode], float] | None, out: Path,
+                  doing: str) -> str | None:
+    """The store's name of the run's own fitness function (None: the paper's), when ``fitness`` is
+    that function again (or None for a run of the paper's fitness); else a BtlangError."""
+    from btlang.evolution.episode import fitness_name
+
+    named = store.config.get("fitness")
+    given = None if fitness is None else fitness_name(fitness)
+    if named != given:
+        was = "the paper's fitness" if named is None else f"a fitness of its own ({str(named)[:80]})"
+        now = "no fitness function" if given is None else f"fitness={given[len('custom: '):]}"
+        raise BtlangError(f"{out}: evolved for {was}; it cannot {doing} with {now}")
+    return None if named is None else str(named)
+
+
+def evaluate_fresh(run: Run | str | os.PathLike[str], *, n: int = 256, start: str = "random",
+                   fitness: Callable[[Episode], float] | None = None) -> tuple[FreshResult, ...]:
+    """Evaluate a run's candidates afresh now (``btc runs best DIR --fresh N --start S``): every
+    island's final elite and every generation's champion, on ``n`` held-out scenarios each from
+    ``start`` poses (random, left or mixed), recorded in the run store as its newest fresh
+    evaluation (``open_run(...).fresh`` then reads it); returns the results, best fresh mean
+    first. A run evolved for a fitness of its own is scored by that function, given again as
+    ``fitness`` (as for ``resume``). Raises ``BtlangError`` for a directory without a run store or
+    such a mismatch, ``UsageError`` for bad arguments."""
+    from btlang.evolution.config import STARTS
+    from btlang.evolution.fresh import fresh_evaluate, ranked
+    from btlang.evolution.store import RunStore
+
+    where = run.directory if isinstance(run, Run) else run
+    out = Path(check.path("run", where))
+    check.whole("n", n)
+    if start not in STARTS:
+        raise UsageError(f"start must be one of {', '.join(STARTS)}, got {start!r:.40}")
+    if fitness is not None and not callable(fitness):
+        raise UsageError("fitness must be a function of one btlang.Episode returning a number, "
+                         f"got {type(fitness).__name__}")
+    store = RunStore.open(out)
+    try:
+        _same_fitness(store, fitness, out, "be evaluated afresh")
+        return tuple(ranked(fresh_evaluate(store, n=n, start=start, fitness=fitness)))
+    finally:
+        store.close(None)  # the run's status stays as it is
+
+
+def make_keys(directory: str | os.PathLike[str]) -> Path:
+    """A new CURVE key pair for authenticated migration (``btc keys DIR``) in ``directory``
+    (created if needed): ``swarm.key`` (public) and ``swarm.key_secret`` (readable by its owner
+    only); copy the folder to every machine of a networked run and give ``--keys DIR`` to each
+    ``btc evolve --bind`` and ``btc island``. Never replaces an existing pair. Returns the secret
+    file's path; raises ``BtlangError`` when the folder already holds keys or cannot be written."""
+    from btlang.evolution.transport import make_keys as make
+
+    return make(check.path("directory", directory))
