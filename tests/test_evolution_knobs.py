@@ -329,3 +329,21 @@ def test_a_corrupt_checkpoint_tree_is_named_as_such():
     data["tree"] = "(seq bfront"
     with pytest.raises(BtlangError, match=r"^<checkpoint>:1:"):
         Individual.from_json(data)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(2, 5000), st.sampled_from(sorted(EA_PRESETS)), st.data())
+def test_a_population_given_alone_scales_the_elite_and_the_migrants_as_btc_evolve_does(pop, ea, data):
+    import argparse
+
+    from btlang.cli import cmd_evolve
+
+    elite = data.draw(st.none() | st.integers(1, pop))
+    config = EAConfig.preset(ea, pop=pop, elite=elite)
+    want_elite = elite if elite is not None else max(1, round(pop / 4))  # the paper's 64 of 256
+    assert (config.pop, config.elite, config.migrants) == (pop, want_elite, min(8, max(1, pop - want_elite)))
+    parser = argparse.ArgumentParser()
+    cmd_evolve.add_arguments(parser)
+    flags = ["--ea", ea, "--pop", str(pop)] + ([] if elite is None else ["--elite", str(elite)])
+    assert cmd_evolve._config(parser.parse_args(flags)) == config  # btc evolve builds the same settings
+    assert EAConfig.preset(ea) == EAConfig(ea=ea, **EA_PRESETS[ea])  # no pop: the preset's own 64 and 8

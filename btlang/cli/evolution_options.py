@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 
 from btlang.cli.arguments import duration, positive_float
 from btlang.errors import BtlangError, UsageError, shown
-from btlang.evolution.config import EA_PRESETS, RANKINGS, STARTS, EAConfig
+from btlang.evolution.config import EA_PRESETS, RANKINGS, STARTS, EAConfig, scaled_to_pop
 from runtime.taichi_env import ARCHES
 
 if TYPE_CHECKING:
@@ -127,9 +127,10 @@ def population_overrides(args: argparse.Namespace) -> dict:
     """EAConfig overrides from the shared options; the elite and the migration count
     scale with --pop when they are not given (the paper's 64/256 and 8/256)."""
     pop, elite = args.pop, args.elite
-    if pop is not None and elite is None:
-        elite = max(1, round(pop * DEFAULTS.elite / DEFAULTS.pop))
     migrants = None
+    if pop is not None:
+        scaled = scaled_to_pop(pop, elite)
+        elite, migrants = scaled.get("elite", elite), scaled.get("migrants")
     model = None
     if args.model:
         from runtime.config import load_model
@@ -139,8 +140,6 @@ def population_overrides(args: argparse.Namespace) -> dict:
         from runtime.config import randomised
 
         model = randomised(model)
-    if pop is not None:
-        migrants = min(DEFAULTS.migrants, max(1, pop - (elite or 1)))
     return dict(
         evaluations=args.evaluations, crn=args.crn, start=args.start, p_replace=args.p_replace,
         p_crossover=args.p_crossover, p_mutant=args.p_mutant, fittest_min_evals=args.fittest_min_evals,

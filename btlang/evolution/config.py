@@ -244,11 +244,29 @@ class EAConfig:
 
     @classmethod
     def preset(cls, name: str, **changes: Any) -> EAConfig:
-        """The named preset (``EA_PRESETS``) with ``changes`` on top (``None`` values ignored)."""
+        """The named preset (``EA_PRESETS``) with ``changes`` on top (``None`` values ignored).
+        A ``pop`` given without ``elite`` or ``migrants`` scales them as the paper's 64 and 8 of
+        256 (``scaled_to_pop``), as ``btc evolve --pop`` does."""
         if name not in EA_PRESETS:
             raise BtlangError(f"unknown EA {name!r}; choose one of {', '.join(EA_PRESETS)}")
-        return cls(ea=name, **EA_PRESETS[name]).with_overrides(**changes)
+        given = {k: v for k, v in changes.items() if v is not None}
+        if "pop" in given:
+            given = {**scaled_to_pop(given["pop"], given.get("elite"), given.get("migrants")), **given}
+        return cls(ea=name, **EA_PRESETS[name]).with_overrides(**given)
 
     def with_overrides(self, **changes: Any) -> EAConfig:
         """A copy with the given fields changed; ``None`` values are ignored."""
         return replace(self, **{k: v for k, v in changes.items() if v is not None})
+
+
+def scaled_to_pop(pop: Any, elite: int | None = None, migrants: int | None = None) -> dict[str, Any]:
+    """The elite and migration count for a population of ``pop``, each as given or else scaled as
+    the paper's (64 of 256, at least 1; 8 migrants, at most what the elite leaves, at least 1)."""
+    if type(pop) is not int or pop < 1:
+        return {}  # the config's own validation names the bad pop
+    base = EAConfig()
+    if elite is None:
+        elite = max(1, round(pop * base.elite / base.pop))
+    if migrants is None:
+        migrants = min(base.migrants, max(1, pop - elite))
+    return {"elite": elite, "migrants": migrants}

@@ -68,11 +68,10 @@ def cooperative(weight: float) -> Callable[[btlang.Episode], float]:
 
 
 def evolve(args: argparse.Namespace, out: Path) -> btlang.Run:
-    elite = max(1, args.pop // 4)  # btc evolve --pop's elite (the paper's 64 of 256) and migrants
-    config = btlang.EAConfig.preset("default", islands=args.islands, pop=args.pop, elite=elite,
-                                    migrants=min(8, args.pop - elite), generations=args.generations,
-                                    robots=args.robots, seconds=args.seconds, seed=args.seed,
-                                    real_swarm=False)
+    # the elite and the migrants scale with pop, as btc evolve --pop's (the paper's 64 and 8 of 256)
+    config = btlang.EAConfig.preset("default", islands=args.islands, pop=args.pop,
+                                    generations=args.generations, robots=args.robots,
+                                    seconds=args.seconds, seed=args.seed, real_swarm=False)
 
     def progress(g: btlang.Generation) -> None:
         if g.generation % 5 == 0 or g.generation + 1 == args.generations:

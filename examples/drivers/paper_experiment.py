@@ -41,8 +41,8 @@ PAPER = {
     "σ": {"f_EA": 0.037, "f_real": [0.053, 0.062, 0.084, 0.066, 0.054, 0.076, 0.113]},
 }
 # Each size: (runs, fresh scenarios, EAConfig settings over the default preset)
-SIZES = {"small": (3, 64, dict(islands=2, pop=32, elite=8, migrants=8)), "paper": (20, 256, {})}
-TINY = dict(islands=2, pop=16, elite=4, migrants=8, generations=3, robots=4, seconds=5.0, swap_every=12.0)
+SIZES = {"small": (3, 64, dict(islands=2, pop=32)), "paper": (20, 256, {})}
+TINY = dict(islands=2, pop=16, generations=3, robots=4, seconds=5.0, swap_every=12.0)
 
 
 def arguments(argv: list[str] | None = None) -> argparse.Namespace:

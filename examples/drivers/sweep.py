@@ -55,9 +55,8 @@ def arguments(argv: list[str] | None = None) -> argparse.Namespace:
 
 
 def one_run(args: argparse.Namespace, pop: int, evaluations: int, out: Path) -> dict:
-    elite = max(1, pop // 4)  # btc evolve --pop's elite (the paper's 64 of 256) and migrants
-    config = btlang.EAConfig.preset("default", islands=args.islands, pop=pop, elite=elite,
-                                    migrants=min(8, pop - elite), evaluations=evaluations,
+    # the elite and the migrants scale with pop, as btc evolve --pop's (the paper's 64 and 8 of 256)
+    config = btlang.EAConfig.preset("default", islands=args.islands, pop=pop, evaluations=evaluations,
                                     generations=args.generations, seconds=args.seconds, seed=args.seed,
                                     real_swarm=False)
     started = time.monotonic()
