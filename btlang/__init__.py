@@ -28,6 +28,7 @@ _PROVIDERS = {
     "generated_code": "tools", "perturb": "studies", "scale": "studies", "view": "pages", "report": "pages",
     "som": "clustering",
     "evolve": "runs", "resume": "runs", "open_run": "runs", "evaluate_fresh": "runs", "make_keys": "runs",
+    "find_runs": "runs_tools", "group_controllers": "runs_tools",
     "experiment": "experiments",
     "open_experiment": "experiments",
     "tune": "tuning",
@@ -35,7 +36,7 @@ _PROVIDERS = {
     "Node": "trees", "TreeStats": "trees", "Reduced": "trees", "Equivalence": "trees", "Explanation": "trees",
     "Tick": "tools", "Simulation": "simulation", "TrajectoryLog": "simulation", "Coverage": "tools",
     "Perturbation": "studies", "Scaling": "studies", "SOM": "clustering",
-    "Generation": "runs", "Run": "runs",
+    "Generation": "runs", "Run": "runs", "RunListing": "runs_tools", "ControllerGroups": "runs_tools",
     "Episode": "runs", "Experiment": "experiments", "Tuned": "tuning",
     "BtlangError": "trees", "ParseError": "trees", "UsageError": "trees",
 }
@@ -44,12 +45,13 @@ __all__ = [
     "parse", "load", "to_text", "outline", "to_dot", "tree_stats", "reduce", "equivalent", "explain", "tick",
     "simulate", "metrics", "draw_trails", "coverage", "generated_code", "perturb", "scale", "view", "report",
     "som",
-    "evolve", "resume", "open_run", "evaluate_fresh", "make_keys", "experiment", "open_experiment",
+    "evolve", "resume", "open_run", "evaluate_fresh", "make_keys", "find_runs", "group_controllers",
+    "experiment", "open_experiment",
     "tune",
     "SimConfig", "EAConfig",
     "Node", "TreeStats", "Reduced", "Equivalence", "Explanation", "Tick", "Simulation", "TrajectoryLog",
     "Coverage", "Perturbation", "Scaling", "SOM",
-    "Generation", "Run",
+    "Generation", "Run", "RunListing", "ControllerGroups",
     "Episode", "Experiment", "Tuned",
     "BtlangError", "ParseError", "UsageError",
 ]
@@ -69,6 +71,7 @@ if TYPE_CHECKING:
         open_run,
         resume,
     )
+    from btlang.api.runs_tools import ControllerGroups, RunListing, find_runs, group_controllers
     from btlang.api.simulation import SimConfig, Simulation, TrajectoryLog, draw_trails, metrics, simulate
     from btlang.api.studies import Perturbation, Scaling, perturb, scale
     from btlang.api.tools import Coverage, Tick, coverage, generated_code, tick

@@ -46,7 +46,8 @@ def documented() -> dict[str, str]:
 
 
 def documented_signature(name: str, section: str) -> list[tuple]:
-    """(parameter, keyword-only, default) of the ``name(...)`` the section opens with."""
+    """(parameter, keyword-only, default) of the ``name(...)`` the section opens with; ``*args``
+    named with its star."""
     m = re.match(rf"`({name}\(.*?\))(?: -> [^`]*)?`", section, re.S)
     assert m, f"docs/api.md's {name} does not open with its signature"
     args = ast.parse(f"def {' '.join(m.group(1).split())}: pass").body[0].args
@@ -55,7 +56,9 @@ def documented_signature(name: str, section: str) -> list[tuple]:
     defaults = [empty] * (len(plain) - len(args.defaults)) + [ast.literal_eval(d) for d in args.defaults]
     keyword = [(a.arg, True) for a in args.kwonlyargs]
     kw_defaults = [empty if d is None else ast.literal_eval(d) for d in args.kw_defaults]
-    return [(n, k, d) for (n, k), d in zip(plain + keyword, defaults + kw_defaults, strict=True)]
+    star = [(f"*{args.vararg.arg}", False)] if args.vararg else []
+    names, values = plain + star + keyword, defaults + [empty] * len(star) + kw_defaults
+    return [(n, k, d) for (n, k), d in zip(names, values, strict=True)]
 
 
 def cli_json(capsys, argv: list[str]) -> dict:
@@ -92,7 +95,8 @@ def test_every_public_name_imports_has_its_own_docstring_and_typed_parameters():
             for p in sig.parameters.values():
                 assert p.annotation is not inspect.Parameter.empty, f"{name}({p.name}) is untyped"
             assert documented_signature(name, sections[name]) == [
-                (p.name, p.kind == p.KEYWORD_ONLY, p.default) for p in sig.parameters.values()], name
+                ("*" * (p.kind == p.VAR_POSITIONAL) + p.name, p.kind == p.KEYWORD_ONLY, p.default)
+                for p in sig.parameters.values()], name
     assert issubclass(btlang.ParseError, btlang.BtlangError)
     assert issubclass(btlang.UsageError, btlang.BtlangError)
     with pytest.raises(AttributeError):
@@ -332,7 +336,9 @@ def test_evolve_stops_when_progress_says_so_and_refuses_bad_input(runs, tmp_path
     with pytest.raises(btlang.BtlangError, match="no run store here"):
         btlang.open_run(tmp_path)
     with pytest.raises(btlang.BtlangError, match="elite must be"):
-        btlang.EAConfig.preset("default", pop=8)
+        btlang.EAConfig.preset("default", pop=8, elite=9)
+    with pytest.raises(btlang.BtlangError, match="elite must be"):
+        btlang.EAConfig.preset("default").with_overrides(pop=8)  # only preset scales the elite
     with pytest.raises(btlang.UsageError, match="config"):
         btlang.evolve(TINY_EA, tmp_path / "x")  # type: ignore[arg-type]
     with pytest.raises(btlang.UsageError, match="fresh"):

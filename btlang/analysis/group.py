@@ -9,7 +9,8 @@ homogeneous swarm in the run's in-swarm world (``EAConfig.reality()``: its robot
 and the trajectory logs are compared tick by tick (``btlang.reducer.equiv.group_equivalent``:
 every pose, sensor input and wheel output identical, +0 = -0, NaN = NaN). Controllers with
 identical logs over every seed form one group; groups are in order of their first member,
-controllers ordered by robots (most first), then id.
+controllers ordered by robots (most first), then id. ``group_rows``, ``title`` and ``description``
+are what ``btc runs group`` prints and writes (``btlang.group_controllers`` gives the same).
 """
 
 from __future__ import annotations
@@ -21,6 +22,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from btlang.errors import BtlangError
+
+COLUMNS = ("group", "id", "robots")
 
 if TYPE_CHECKING:
     from runtime.config import SimConfig
@@ -50,6 +53,8 @@ class Grouping:
     world: SimConfig  # the world simulated (the run's, with any overrides)
     seeds: tuple[int, ...]
     groups: tuple[tuple[Controller, ...], ...]
+    backend: str = "bytecode"
+    status: bool = False  # the robots' root statuses were compared too
 
 
 def read_segment(run: str, segment: int | None = None) -> SegmentControllers:
@@ -121,4 +126,34 @@ def group(segment: SegmentControllers, seeds: Sequence[int], seconds: float | No
     quantities = equiv.QUANTITIES + (equiv.OPTIONAL_QUANTITIES if status else ())
     indices = equiv.group_equivalent(trees, list(seeds), counted, quantities)
     groups = tuple(tuple(segment.controllers[i] for i in g) for g in indices)
-    return Grouping(segment, world, tuple(seeds), groups)
+    return Grouping(segment, world, tuple(seeds), groups, backend, status)
+
+
+def group_rows(found: Grouping) -> list[dict[str, Any]]:
+    """The table ``btc runs group`` prints: one row per controller, group by group."""
+    return [{"group": k, "id": c.id, "robots": c.robots} for k, g in enumerate(found.groups, 1) for c in g]
+
+
+def title(found: Grouping) -> str:
+    """The line ``btc runs group`` prints above its table."""
+    segment, world = found.segment, found.world
+    f = "-" if segment.f_real is None else f"{segment.f_real:.4f}"
+    robots = sum(c.robots for c in segment.controllers)
+    return (f"segment {segment.segment} of {segment.run} (f {f}): "
+            f"{len(segment.controllers)} distinct controller(s) on {robots} robots, "
+            f"{len(found.groups)} functional group(s) over {len(found.seeds)} seeds "
+            f"({world.robots} robots, {world.seconds:g} s, {world.profile} profile, {world.start} start)")
+
+
+def description(found: Grouping) -> dict[str, Any]:
+    """What ``btc runs group --json`` holds beside its table, in its order: ``run``, ``segment``,
+    ``f_real``, ``seeds``, ``groups`` (each with its robots and its controllers' id, robots and
+    tree) and ``world`` (robots, seconds, profile, start, backend, status)."""
+    segment, world = found.segment, found.world
+    groups = [{"group": k, "robots": sum(c.robots for c in g),
+               "controllers": [{"id": c.id, "robots": c.robots, "tree": c.tree} for c in g]}
+              for k, g in enumerate(found.groups, 1)]
+    return {"run": segment.run, "segment": segment.segment, "f_real": segment.f_real,
+            "seeds": list(found.seeds), "groups": groups,
+            "world": {"robots": world.robots, "seconds": world.seconds, "profile": world.profile,
+                      "start": world.start, "backend": found.backend, "status": found.status}}

@@ -50,8 +50,14 @@ def _plain(value: Any) -> Any:
     return value
 
 
+def json_payload(rows: Sequence[Row], columns: Sequence[str], **extra: Any) -> dict[str, Any]:
+    """The object ``write_json`` writes: NaN and infinities as None, tuples as lists."""
+    payload: dict[str, Any] = _plain({"columns": list(columns), "rows": [dict(r) for r in rows], **extra})
+    return payload
+
+
 def write_json(path: str, rows: Sequence[Row], columns: Sequence[str], **extra: Any) -> None:
-    payload = _plain({"columns": list(columns), "rows": [dict(r) for r in rows], **extra})
+    payload = json_payload(rows, columns, **extra)
     try:
         with atomic_file(path) as f:
             json.dump(payload, f, indent=1, allow_nan=False)

@@ -11,6 +11,9 @@ from typing import Any
 from btlang.ast import Node
 from btlang.errors import UsageError
 
+CONTROL_STEP_S = 0.1  # runtime.config.SimConfig.dt: the shortest run is one control step
+MAX_SECONDS = 1e7  # about four months of simulated time: far beyond any run
+
 
 def tree(name: str, value: Any) -> Node:
     """``value`` if it is a tree (``btlang.parse``/``btlang.load`` make them)."""

@@ -25,7 +25,6 @@ __all__ = ["Coverage", "Tick", "coverage", "generated_code", "tick"]
 
 COVERAGE_SIMS = 16  # btc coverage's --sims
 COMPILE_SLOTS = 1024  # btc compile's --sims
-MAX_SECONDS = 1e7  # btc's longest run (btlang.cli.arguments.MAX_SECONDS)
 ORIGIN = "<tree>"  # what the header of generated_code names the tree
 
 
@@ -91,7 +90,7 @@ def _world(config: Any, robots: Any, seconds: float | None = None) -> SimConfig:
     if robots is not None:
         changes["robots"] = check.whole("robots", robots, high=MAX_ROBOTS)
     if seconds is not None:
-        changes["seconds"] = check.number("seconds", seconds, 0.0, MAX_SECONDS)
+        changes["seconds"] = check.number("seconds", seconds, 0.0, check.MAX_SECONDS)
     return replace(world, **changes) if changes else world
 
 

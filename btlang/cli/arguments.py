@@ -6,8 +6,7 @@ from __future__ import annotations
 import argparse
 import math
 
-CONTROL_STEP_S = 0.1  # runtime.config.SimConfig.dt: the shortest run is one control step
-MAX_SECONDS = 1e7  # about four months of simulated time: far beyond any run
+from btlang.api.arguments import CONTROL_STEP_S, MAX_SECONDS
 
 
 def positive_int(text: str) -> int:

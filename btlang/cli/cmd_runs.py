@@ -18,10 +18,13 @@ from typing import IO
 
 from btlang.cli.outputs import guard_output
 from btlang.errors import BtlangError, UsageError, shown
-from btlang.evolution.store import DB_NAME, RunStore, StoreError, find_runs
+from btlang.evolution import listing
+from btlang.evolution.listing import aligned as _table
+from btlang.evolution.listing import fmt as _fmt
+from btlang.evolution.store import DB_NAME, RunStore, find_runs
 from btlang.files import atomic_file
 
-DEFAULT_RUNS_DIR = "runs"
+DEFAULT_RUNS_DIR = listing.DEFAULT_FOLDER
 
 EXPORT_TABLES = {
     # table -> (columns, row source)
@@ -104,47 +107,14 @@ def _close(stores: list[RunStore]) -> None:
         s.close(status=None)
 
 
-def _fmt(x: object, digits: int = 4) -> str:
-    if x is None:
-        return "-"
-    if isinstance(x, float):
-        return f"{x:.{digits}f}"
-    return str(x)
-
-
-def _table(rows: list[list[str]], header: list[str]) -> str:
-    widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(header)]
-    lines = ["  ".join(h.rjust(w) for h, w in zip(header, widths, strict=True)).rstrip()]
-    lines += ["  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)).rstrip() for r in rows]
-    return "\n".join(lines)
-
-
 def cmd_list(args: argparse.Namespace) -> int:
     dirs = args.dirs or [DEFAULT_RUNS_DIR]
-    rows = []
-    for d in dirs:
-        if not Path(d).is_dir():
-            raise BtlangError(f"{d}: no such folder")
-        for run_dir in find_runs(d):
-            try:
-                store = RunStore.open(run_dir)
-            except StoreError as e:  # one damaged store does not hide the others
-                print(f"btc runs: warning: {shown(str(e))}", file=sys.stderr)
-                rows.append([str(run_dir), "damaged", "", "", "", "", ""])
-                continue
-            try:
-                info = store.info()
-                gens = store.generations()
-                best = max((g["best_fitness"] for g in gens if g["best_fitness"] is not None), default=None)
-                last = max((g["generation"] for g in gens), default=None)
-                rows.append([str(run_dir), info["status"], info["started"], str(len(store.island_ids())),
-                             _fmt(last), _fmt(best), str(info["individuals"])])
-            finally:
-                store.close(status=None)
-    if not rows:
-        print(shown(f"no runs under {', '.join(dirs)}"), file=sys.stderr)
+    entries = listing.list_runs(dirs, warn=lambda problem: print(f"btc runs: warning: {shown(problem)}",
+                                                                  file=sys.stderr))
+    if not entries:
+        print(shown(listing.nothing_found(dirs)), file=sys.stderr)
         return 0
-    print(_table(rows, ["run", "status", "started", "islands", "last gen", "best", "individuals"]))
+    print(listing.table(entries))
     return 0
 
 
@@ -310,7 +280,6 @@ def cmd_export(args: argparse.Namespace) -> int:
 def cmd_group(args: argparse.Namespace) -> int:
     from btlang.analysis import group
     from btlang.analysis.progress import progress, stoppable
-    from btlang.analysis.tables import Row
     from btlang.cli.analysis_options import check_outputs, write_outputs
 
     if args.seeds < 1 or (args.robots is not None and args.robots < 1) or \
@@ -321,21 +290,8 @@ def cmd_group(args: argparse.Namespace) -> int:
     segment = group.read_segment(args.run, args.segment)
     with stoppable(), progress(len(segment.controllers) * len(seeds), "simulating controllers") as advance:
         found = group.group(segment, seeds, args.seconds, args.robots, args.backend, args.status, advance)
-    world = found.world
-    robots = sum(c.robots for c in segment.controllers)
-    rows: list[Row] = [{"group": k, "id": c.id, "robots": c.robots}
-                       for k, g in enumerate(found.groups, 1) for c in g]
-    title = (f"segment {segment.segment} of {args.run} (f {_fmt(segment.f_real)}): "
-             f"{len(segment.controllers)} distinct controller(s) on {robots} robots, "
-             f"{len(found.groups)} functional group(s) over {len(seeds)} seeds "
-             f"({world.robots} robots, {world.seconds:g} s, {world.profile} profile, {world.start} start)")
-    groups = [{"group": k, "robots": sum(c.robots for c in g),
-               "controllers": [{"id": c.id, "robots": c.robots, "tree": c.tree} for c in g]}
-              for k, g in enumerate(found.groups, 1)]
-    write_outputs(args, rows, ["group", "id", "robots"], title=title, run=args.run,
-                  segment=segment.segment, f_real=segment.f_real, seeds=seeds, groups=groups,
-                  world={"robots": world.robots, "seconds": world.seconds, "profile": world.profile,
-                         "start": world.start, "backend": args.backend, "status": args.status})
+    write_outputs(args, group.group_rows(found), group.COLUMNS, title=group.title(found),
+                  **group.description(found))
     return 0
 
 
