@@ -1,5 +1,5 @@
 """Edge cases of single laws that mutation testing showed were untested: children that are all
-twins, a stopping child in the middle, a repeat product of exactly 9, a zero factor of 1, and
+twins or twins only at the end, a stopping child in the middle, a repeat product of exactly 9, a zero factor of 1, and
 an unknown law's name. Each expected tree is derived by hand from the law's text."""
 
 from __future__ import annotations
@@ -20,6 +20,12 @@ def only(name: str, text: str) -> str:
 def test_dedup_when_every_child_is_a_twin():
     assert only("seq-dedup", "(seq bfront bfront)") == "bfront"
     assert only("sel-dedup", "(sel bleft bleft bleft)") == "bleft"
+
+
+def test_dedup_of_twins_that_end_the_children_after_another_first_child():
+    # the pairs the law looks at are neighbours (i, i+1): here only the last two children
+    assert only("sel-dedup", "(sel bleft bfront bfront)") == "(sel bleft bfront)"
+    assert only("seq-dedup", "(seq bright bleft bfront bfront)") == "(seq bright bleft bfront)"
 
 
 def test_a_cut_after_a_stopping_child_in_the_middle():
