@@ -34,6 +34,12 @@ def test_a_cut_after_a_stopping_child_in_the_middle():
     assert cut == "(sel bfront bleft success)"
 
 
+def test_a_cut_after_a_first_child_that_never_lets_the_next_run():
+    # no child before the last can pass: the cut's quick test must still let the law look
+    assert only("seq-cut-after-nonsuccess", "(seq failure bleft)") == "failure"
+    assert only("sel-cut-after-nonfailure", "(sel success bleft)") == "success"
+
+
 def test_repeats_multiply_up_to_nine():
     assert only("repeat-repeat", "(repeat 3 (repeat 3 bfront))") == "(repeat 9 bfront)"
     assert only("repeat-repeat", "(repeat 2 (repeat 5 bfront))") == "(repeat 2 (repeat 5 bfront))"
@@ -49,3 +55,10 @@ def test_a_zero_component_zeroes_any_factor():
 def test_an_unknown_law_is_named_in_the_error():
     with pytest.raises(KeyError, match="no-such-law"):
         rule_named("no-such-law")
+
+
+@pytest.mark.parametrize("kind, unit", [("seq", "success"), ("seqm", "success"), ("sel", "failure"),
+                                        ("selm", "failure")])
+def test_dropping_every_child_leaves_the_empty_composite_that_the_shape_laws_remove(kind, unit):
+    # the drop law takes the last child too, (k) is left, and k-empty, a shape law, makes it the unit
+    assert only(f"{kind}-drop-{unit}", f"({kind} {unit} {unit})") == unit
