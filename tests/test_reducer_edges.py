@@ -1,6 +1,7 @@
 """Edge cases of single laws that mutation testing showed were untested: children that are all
-twins or twins only at the end, a stopping child in the middle, a repeat product of exactly 9, a zero factor of 1, and
-an unknown law's name. Each expected tree is derived by hand from the law's text."""
+twins or twins only at the end, a stopping child in the middle or first, every child dropped, a
+repeat product of exactly 9, a zero factor of 1, and an unknown law's name. Each expected tree is
+derived by hand from the law's text."""
 
 from __future__ import annotations
 
