@@ -33,6 +33,11 @@ def whole(name: str, value: Any, low: int = 1, high: int | None = None) -> int:
     return value
 
 
+def seed(name: str, value: Any) -> int:
+    """``value`` if it is a seed: a whole number in 0..2**32-1 (the simulator's random keys)."""
+    return whole(name, value, low=0, high=2**32 - 1)
+
+
 def number(name: str, value: Any, low: float, high: float) -> float:
     """``value`` as a float if it is a real number in ``[low, high]``."""
     if type(value) not in (int, float) or not low <= value <= high:

@@ -141,7 +141,7 @@ def som(runs: Run | str | os.PathLike[str] | Sequence[Run | str | os.PathLike[st
         check.whole("iterations", iterations)
     radius = check.positive("sigma", sigma)
     rate = check.positive("learning_rate", learning_rate)
-    check.whole("seed", seed, low=0, high=2**32 - 1)
+    check.seed("seed", seed)
     notes: list[str] = []
     trained = map_runs(paths, threshold, chosen_grid, iterations, seed, radius, rate, note=notes.append,
                        bars=False)

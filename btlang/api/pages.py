@@ -70,8 +70,7 @@ def report(run: Run | str | os.PathLike[str], path: str | os.PathLike[str], *, s
     from btlang.analysis.segments import run_directory
 
     out = check.path("path", path)
-    if type(simulate) is not bool:
-        raise UsageError(f"simulate must be True or False, got {simulate!r:.40}")
+    check.flag("simulate", simulate)
     directory = run_directory(run.directory if isinstance(run, Run) else check.path("run", run))
     return _written(out, build_report(directory, simulate=simulate))
 

@@ -223,11 +223,7 @@ def evolve(config: EAConfig, directory: str | os.PathLike[str], *,
 
     check.instance("config", config, EAConfig, "btlang.EAConfig.preset('default', ...)")
     check.whole("fresh", fresh, low=0)
-    if progress is not None and not callable(progress):
-        raise UsageError(f"progress must be a function of one Generation, got {type(progress).__name__}")
-    if fitness is not None and not callable(fitness):
-        raise UsageError("fitness must be a function of one btlang.Episode returning a number, "
-                         f"got {type(fitness).__name__}")
+    _check_callbacks(progress, fitness)
     out = Path(check.path("directory", directory))
     config.simulation()  # a bad model or world is refused before anything is written
     config.reality()
@@ -283,11 +279,7 @@ def resume(directory: str | os.PathLike[str], *, progress: Callable[[Generation]
         check.whole("generations", generations)
     if minutes is not None:
         check.number("minutes", minutes, 0.0, 1e7)
-    if progress is not None and not callable(progress):
-        raise UsageError(f"progress must be a function of one Generation, got {type(progress).__name__}")
-    if fitness is not None and not callable(fitness):
-        raise UsageError("fitness must be a function of one btlang.Episode returning a number, "
-                         f"got {type(fitness).__name__}")
+    _check_callbacks(progress, fitness)
     if saved_network(out) is not None:
         raise BtlangError(f"{out}: exchanges migrants over the network; continue it with "
                           f"btc evolve --resume {out}")
@@ -301,6 +293,15 @@ def resume(directory: str | os.PathLike[str], *, progress: Callable[[Generation]
         store.close(None)
         raise
     return _run_to_end(evo, store, out, progress, fresh, fitness, named)
+
+
+def _check_callbacks(progress: object, fitness: object) -> None:
+    """``progress`` and ``fitness`` each None or a function (a UsageError naming it otherwise)."""
+    if progress is not None and not callable(progress):
+        raise UsageError(f"progress must be a function of one Generation, got {type(progress).__name__}")
+    if fitness is not None and not callable(fitness):
+        raise UsageError("fitness must be a function of one btlang.Episode returning a number, "
+                         f"got {type(fitness).__name__}")
 
 
 def _same_fitness(store: RunStore, fitness: Callable[[Episode], float] | None, out: Path,
@@ -336,9 +337,7 @@ def evaluate_fresh(run: Run | str | os.PathLike[str], *, n: int = 256, start: st
     check.whole("n", n)
     if start not in STARTS:
         raise UsageError(f"start must be one of {', '.join(STARTS)}, got {start!r:.40}")
-    if fitness is not None and not callable(fitness):
-        raise UsageError("fitness must be a function of one btlang.Episode returning a number, "
-                         f"got {type(fitness).__name__}")
+    _check_callbacks(None, fitness)
     store = RunStore.open(out)
     try:
         _same_fitness(store, fitness, out, "be evaluated afresh")

@@ -165,7 +165,7 @@ def group_controllers(run: Run | str | os.PathLike[str], *, segment: int | None 
     if segment is not None:
         check.whole("segment", segment)
     check.whole("seeds", seeds)
-    check.whole("first_seed", first_seed, low=0, high=2**32 - 1)
+    check.seed("first_seed", first_seed)
     length = None if seconds is None else \
         check.number("seconds", seconds, check.CONTROL_STEP_S, check.MAX_SECONDS)
     if robots is not None:

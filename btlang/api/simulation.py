@@ -110,7 +110,7 @@ def simulate(trees: Node | Sequence[Node], config: SimConfig | None = None, *, s
     world = SimConfig() if config is None else check.instance("config", config, SimConfig,
                                                               "btlang.SimConfig(...)")
     check.whole("sims", sims)
-    check.whole("seed", seed, low=0, high=2**32 - 1)
+    check.seed("seed", seed)
     check.whole("logs", logs, low=0, high=min(sims, MAX_LOGS))
     out = []
     for tree in batch:

@@ -110,7 +110,7 @@ def perturb(trees: Node | Mapping[str, Node], config: SimConfig | None = None, *
     check.whole("config.robots", world.robots, high=MAX_ROBOTS)
     check.whole("sims", sims)
     check.whole("bins", bins, high=MAX_BINS)
-    check.whole("seed", seed, low=0, high=2**32 - 1)
+    check.seed("seed", seed)
     spread = _sigma(sigma)
     check.reachable_engine(engine, address)  # before any simulation
     result = study(list(named.items()), world, sims, bins, spread, seed, engine=engine, address=address)
@@ -193,7 +193,7 @@ def scale(tree: Node, sizes: Sequence[int] | None = None, config: SimConfig | No
     world = SimConfig() if config is None else check.instance("config", config, SimConfig,
                                                               "btlang.SimConfig(...)")
     check.whole("runs", runs, low=2)
-    check.whole("seed", seed, low=0, high=2**32 - 1)
+    check.seed("seed", seed)
     check.reachable_engine(engine, address)  # before any simulation
     fitness = simulate_sizes(tree, chosen, runs, seed, world, engine=engine, address=address)
     return Scaling(tree, world, seed, {n: _frozen(f) for n, f in zip(chosen, fitness, strict=True)})

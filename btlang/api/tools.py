@@ -45,7 +45,7 @@ def tick(tree: Node, sensors: Mapping[str, Any] | Sequence[Mapping[str, Any]], *
                          f"got {type(sensors).__name__}")
     if ticks is not None:
         check.whole("ticks", ticks)
-    check.whole("seed", seed, low=0, high=2**32 - 1)
+    check.seed("seed", seed)
     return list(ticked(tree, sensor_inputs(sensors, "sensors"), ticks, seed))
 
 
@@ -110,7 +110,7 @@ def coverage(tree: Node, *, sims: int = COVERAGE_SIMS, robots: int | None = None
     check.tree("tree", tree)
     check.whole("sims", sims)
     world = _world(config, robots, seconds)
-    check.whole("seed", seed, low=0, high=2**32 - 1)
+    check.seed("seed", seed)
     full = with_prefix(tree) if check.flag("evolved", evolved) else tree
     counts = tick_counts(full, world, sims, seed)
     counts.setflags(write=False)

@@ -212,7 +212,7 @@ class Explanation:
         xs, ys = blue_table(robot.camera_third_centres)
         model = SensorModel(tuple(robot.ir_angles), tuple(zip(xs, ys, strict=True)))
         result = check_law(self.law, check.whole("histories", histories), check.whole("ticks", ticks),
-                           check.whole("seed", seed, low=0, high=2**32 - 1), model)
+                           check.seed("seed", seed), model)
         c = result.counterexample
         if c is None:
             return None
