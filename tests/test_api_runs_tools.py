@@ -14,21 +14,11 @@ import math
 from pathlib import Path
 
 import pytest
+from test_runs_group import A2, IDS, A, B, C, write_hand_run  # the hand-made run both files read
 
 import btlang
 from btlang.cli.main import main
-from btlang.evolution.config import EAConfig
-from btlang.evolution.individual import Individual, make_id, tree_text
 from btlang.evolution.store import RunStore
-from btlang.parser import parse
-
-# A and A2 behave alike (docs/reducer.md: `repeat 1 X` is X, `(invert (invert X))` is X); B steers
-# the other way; C only moves when its front camera third sees blue, and no individual has it.
-A = "(movcv vgoal 1 30)"
-A2 = "(repeat 1 (invert (invert (movcv vgoal 1 30))))"
-B = "(movcv vgoal 1 -30)"
-C = "(seq bfront (movcv vgoal 1 0))"
-IDS = {A: make_id(0, 3), A2: make_id(0, 1), B: make_id(1, 0)}
 
 
 @pytest.fixture(scope="module")
@@ -38,15 +28,7 @@ def root(tmp_path_factory) -> Path:
     empty file), ``.hidden`` (never listed); ``nothing/``: an empty folder."""
     top = tmp_path_factory.mktemp("runs_tools")
     runs = top / "runs"
-    store = RunStore.create(runs / "hand", EAConfig.preset("default", robots=4, swap_every=5.0).to_dict())
-    for island in (0, 1):
-        store.add_island(island, "here")
-        members = [Individual(i, (), "init", parse(t), 1, 0.1, 0.0, born=0) for t, i in IDS.items()
-                   if i // make_id(1, 0) == island]
-        store.record_generation(island, 0, members, members[0].id)
-    store.record_segment(1, 0.0, 5.0, 0.25, [tree_text(parse(A))] * 4)
-    store.record_segment(2, 5.0, 10.0, 0.125, [A, B, C, A2])
-    store.close()
+    write_hand_run(runs / "hand")
     RunStore.create(runs / "empty", {"seed": 1}).close()
     for i in (0, 1):
         s = RunStore.create(runs / "islands" / f"island-{i}", {"seed": 2})

@@ -4,6 +4,7 @@ functionally identical groups by simulation (the paper: tree 807914 is functiona
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -24,9 +25,9 @@ C = "(seq bfront (movcv vgoal 1 0))"
 IDS = {A: make_id(0, 3), A2: make_id(0, 1), B: make_id(1, 0)}  # C: no individual has it
 
 
-@pytest.fixture(scope="module")
-def run_dir(tmp_path_factory):
-    d = tmp_path_factory.mktemp("group") / "run"
+def write_hand_run(d: Path) -> Path:
+    """A run store in ``d`` of two islands holding A, A2 and B, with segments 1 (A on all four
+    robots) and 2 (A, B, C, A2), each 5 s (tests/test_api_runs_tools.py reads it too)."""
     store = RunStore.create(d, EAConfig.preset("default", robots=4, swap_every=5.0).to_dict())
     for island in (0, 1):
         store.add_island(island, "here")
@@ -37,6 +38,11 @@ def run_dir(tmp_path_factory):
     store.record_segment(2, 5.0, 10.0, 0.125, [A, B, C, A2])
     store.close()
     return d
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    return write_hand_run(tmp_path_factory.mktemp("group") / "run")
 
 
 def btc(capsys, *args: str) -> tuple[int, str, str]:
