@@ -15,6 +15,7 @@ from btlang.parser import to_text
 from btlang.reducer import reduce_tree
 from runtime.config import SimConfig
 
+DEFAULT_SIMS = 16  # simulations counted (btc coverage --sims, btlang.coverage)
 SHOW_WIDTH = 70  # characters of a never-ticked subtree's text in the report
 
 

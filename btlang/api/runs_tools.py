@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 from btlang.api import arguments as check
 from btlang.api.runs import Run
 from btlang.errors import UsageError
+from btlang.reducer.equiv import DEFAULT_SEEDS
 
 if TYPE_CHECKING:
     from btlang.analysis.group import Controller, Grouping
@@ -25,7 +26,6 @@ if TYPE_CHECKING:
 
 __all__ = ["ControllerGroups", "RunListing", "find_runs", "group_controllers"]
 
-GROUP_SEEDS = 5  # btc runs group's --seeds (btlang.reducer.equiv.DEFAULT_SEEDS, as btc equiv)
 
 
 @dataclass(frozen=True)
@@ -144,7 +144,7 @@ class ControllerGroups:
 
 
 def group_controllers(run: Run | str | os.PathLike[str], *, segment: int | None = None,
-                      seeds: int = GROUP_SEEDS, first_seed: int = 0, seconds: float | None = None,
+                      seeds: int = DEFAULT_SEEDS, first_seed: int = 0, seconds: float | None = None,
                       robots: int | None = None, backend: str = "bytecode",
                       status: bool = False) -> ControllerGroups:
     """Sort the controllers of a real-swarm segment into functionally identical groups, as ``btc

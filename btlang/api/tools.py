@@ -12,6 +12,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
+from btlang.analysis.coverage import DEFAULT_SIMS
 from btlang.analysis.ticks import Tick, sensor_inputs, ticked
 from btlang.api import arguments as check
 from btlang.ast import Node, node_count
@@ -23,7 +24,6 @@ if TYPE_CHECKING:
 
 __all__ = ["Coverage", "Tick", "coverage", "generated_code", "tick"]
 
-COVERAGE_SIMS = 16  # btc coverage's --sims
 COMPILE_SLOTS = 1024  # btc compile's --sims
 ORIGIN = "<tree>"  # what the header of generated_code names the tree
 
@@ -94,7 +94,7 @@ def _world(config: Any, robots: Any, seconds: float | None = None) -> SimConfig:
     return replace(world, **changes) if changes else world
 
 
-def coverage(tree: Node, *, sims: int = COVERAGE_SIMS, robots: int | None = None,
+def coverage(tree: Node, *, sims: int = DEFAULT_SIMS, robots: int | None = None,
              seconds: float | None = None, seed: int = 0, evolved: bool = False,
              config: SimConfig | None = None) -> Coverage:
     """Which nodes of ``tree`` were never ticked over ``sims`` simulations (``btc coverage``):

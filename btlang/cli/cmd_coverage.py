@@ -10,13 +10,11 @@ from __future__ import annotations
 
 import argparse
 
-from btlang.analysis.coverage import report, tick_counts
+from btlang.analysis.coverage import DEFAULT_SIMS, report, tick_counts
 from btlang.ast import with_prefix
 from btlang.cli.arguments import duration
 from btlang.cli.cmd_reduce import read_tree
 from btlang.errors import UsageError
-
-DEFAULT_SIMS = 16
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
