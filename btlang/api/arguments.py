@@ -6,10 +6,13 @@ from __future__ import annotations
 
 import math
 import os
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from btlang.ast import Node
 from btlang.errors import UsageError
+
+if TYPE_CHECKING:
+    from runtime.config import SimConfig
 
 CONTROL_STEP_S = 0.1  # runtime.config.SimConfig.dt: the shortest run is one control step
 MAX_SECONDS = 1e7  # about four months of simulated time: far beyond any run
@@ -64,6 +67,14 @@ def flag(name: str, value: Any) -> bool:
     if type(value) is not bool:
         raise UsageError(f"{name} must be True or False, got {value!r:.40}")
     return value
+
+
+def world(config: Any) -> SimConfig:
+    """``config`` if it is a ``SimConfig``; ``SimConfig()`` (nine robots, 60 s, the built-in model)
+    for None."""
+    from runtime.config import SimConfig
+
+    return SimConfig() if config is None else instance("config", config, SimConfig, "btlang.SimConfig(...)")
 
 
 def path(name: str, value: Any) -> str:

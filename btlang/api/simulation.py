@@ -107,8 +107,7 @@ def simulate(trees: Node | Sequence[Node], config: SimConfig | None = None, *, s
         batch = [check.tree(f"trees[{i}]", t) for i, t in enumerate(trees)]
     else:
         raise UsageError(f"trees must be a tree or a non-empty list of trees, got {type(trees).__name__}")
-    world = SimConfig() if config is None else check.instance("config", config, SimConfig,
-                                                              "btlang.SimConfig(...)")
+    world = check.world(config)
     check.whole("sims", sims)
     check.seed("seed", seed)
     check.whole("logs", logs, low=0, high=min(sims, MAX_LOGS))

@@ -190,8 +190,7 @@ def scale(tree: Node, sizes: Sequence[int] | None = None, config: SimConfig | No
 
     check.tree("tree", tree)
     chosen = list(range(1, MAX_ROBOTS + 1)) if sizes is None else _sizes(sizes)
-    world = SimConfig() if config is None else check.instance("config", config, SimConfig,
-                                                              "btlang.SimConfig(...)")
+    world = check.world(config)
     check.whole("runs", runs, low=2)
     check.seed("seed", seed)
     check.reachable_engine(engine, address)  # before any simulation

@@ -84,8 +84,7 @@ class Coverage:
 def _world(config: Any, robots: Any, seconds: float | None = None) -> SimConfig:
     """``config`` (default ``SimConfig()``) with ``robots`` and ``seconds``, where given, in place
     of its own."""
-    world = SimConfig() if config is None else check.instance("config", config, SimConfig,
-                                                              "btlang.SimConfig(...)")
+    world = check.world(config)
     changes: dict[str, Any] = {}
     if robots is not None:
         changes["robots"] = check.whole("robots", robots, high=MAX_ROBOTS)

@@ -171,12 +171,10 @@ def equivalent(a: Node, b: Node, config: SimConfig | None = None, *, seeds: int 
     status of every robot). Each tree runs as given (an evolved tree needs its prefix)."""
     from btlang.reducer import equiv
     from runtime.api import trajectory_logger
-    from runtime.config import SimConfig
 
     check.tree("a", a)
     check.tree("b", b)
-    world = SimConfig() if config is None else check.instance("config", config, SimConfig,
-                                                              "btlang.SimConfig(...)")
+    world = check.world(config)
     if isinstance(seeds, int) and not isinstance(seeds, bool):
         chosen = tuple(range(check.whole("seeds", seeds)))
     elif isinstance(seeds, Sequence) and seeds and all(type(s) is int for s in seeds):

@@ -76,8 +76,7 @@ def tune(tree: Node, config: SimConfig | None = None, *, nodes: Sequence[int] | 
     from btlang.analysis.tune import plan_tuning, run_tuning
 
     check.tree("tree", tree)
-    world = SimConfig() if config is None else check.instance("config", config, SimConfig,
-                                                              "btlang.SimConfig(...)")
+    world = check.world(config)
     if nodes is not None:
         nodes = [check.whole("each node", k) for k in nodes]
     if popsize is not None:
