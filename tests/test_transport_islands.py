@@ -25,6 +25,7 @@ from netutil import cheap_evaluator, free_port, stop_processes
 from btlang.evolution.store import RunStore
 
 TIMEOUT_S = 40.0
+COMPILING_TIMEOUT_S = 120.0  # a hang guard for btc island processes that compile the simulator
 GENERATIONS = 40
 
 
@@ -47,12 +48,12 @@ def generations_recorded(island_dir: Path) -> int:
         store.close(status=None)
 
 
-def wait(proc: subprocess.Popen, what: str) -> None:
+def wait(proc: subprocess.Popen, what: str, timeout_s: float = TIMEOUT_S) -> None:
     try:
-        rc = proc.wait(timeout=TIMEOUT_S)
+        rc = proc.wait(timeout=timeout_s)
     except subprocess.TimeoutExpired:
         proc.kill()
-        raise AssertionError(f"{what} did not finish in {TIMEOUT_S} s") from None
+        raise AssertionError(f"{what} did not finish in {timeout_s} s") from None
     err = proc.stderr.read().decode() if proc.stderr else ""
     assert rc == 0, f"{what} exited {rc}: {err}"
 
@@ -178,7 +179,8 @@ def test_btc_island_with_the_simulator(tmp_path):
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE) for i in range(2)]
     try:
         for i, p in enumerate(procs):
-            wait(p, f"island {i}")
+            # each process compiles its simulator, cold in a new checkout, beside the test workers
+            wait(p, f"island {i}", COMPILING_TIMEOUT_S)
     finally:
         stop_processes(procs)
     for i in range(2):
