@@ -130,6 +130,9 @@ def world_source(config: SimConfig, max_sims: int, max_trees: int, controller: s
     return build_source(TEMPLATE.read_text(encoding="utf-8"), consts, controller, header=header)
 
 
+COMPILE_SLOTS = 1024  # simulation slots of btc compile's module and btlang.generated_code's, by default
+
+
 def tree_module_source(tree: Node, config: SimConfig, sims: int, origin: str,
                        model_file: str | None = None) -> str:
     """``btc compile``'s module for one tree: the world for ``config`` with ``sims`` simulation

@@ -74,6 +74,16 @@ def test_table2_frame_and_figure2(made, tmp_path, monkeypatch):
     assert (tmp_path / "figure2.png").read_bytes()[:4] == b"\x89PNG"
     with pytest.raises(btlang.UsageError, match="png or .svg"):
         exp.figure2(tmp_path / "figure2.pdf")
+    kept = exp.directory / "run-01" / "trails.png"  # a file of a run folder: never written over
+    kept.write_bytes(b"the run's own figure")
+    disguised = tmp_path / "store.svg"  # an SQLite database (a run store?) under a figure's name
+    disguised.write_bytes(b"SQLite format 3\x00 and the rest of a store")
+    for target, message in [(kept, "is a file of a run folder; refusing to write over it"),
+                            (disguised, "is an SQLite database")]:
+        before = target.read_bytes()
+        with pytest.raises(btlang.UsageError, match=message):
+            exp.figure2(target)
+        assert target.read_bytes() == before
     monkeypatch.setitem(sys.modules, "pandas", None)  # as if pandas were not installed
     with pytest.raises(ImportError, match="needs pandas"):
         exp.table2_frame()
@@ -92,9 +102,10 @@ def test_a_stopped_experiment_continues_to_the_same_results_and_another_plan_is_
     assert (stopped.runs[0].status, stopped.runs[0].generations) == ("interrupted", 2)
     assert btlang.open_experiment(out).runs[0].history == stopped.runs[0].history
 
-    def in_process(plan, where, runs, address, tick):  # ray_engine.run_all without Ray
+    def in_process(plan, where, runs, address, tick, fitness):  # ray_engine.run_all without Ray
         for k in runs:
-            assert run_one(plan.run_config(k), run_directory(where, k), plan.fresh, progress=lambda s: tick())
+            assert run_one(plan.run_config(k), run_directory(where, k), plan.fresh, progress=lambda s: tick(),
+                           fitness=fitness)
         return {}
 
     monkeypatch.setattr(ray_engine, "run_all", in_process)

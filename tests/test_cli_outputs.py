@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 
 from btlang.cli.main import main
-from btlang.cli.outputs import guard_output, write_text_atomic
 from btlang.errors import BtlangError, UsageError
+from btlang.outputs import guard_output, write_text_atomic
 
 TREE = "(seq bfront (invert failure))\n"
 

@@ -312,3 +312,28 @@ def test_make_keys_writes_a_pair_that_a_networked_run_loads_and_never_replaces_i
     with pytest.raises(btlang.BtlangError, match="already holds swarm keys; refusing to replace them"):
         btlang.make_keys(tmp_path / "keys")
     assert secret.read_bytes() == before
+
+
+def test_an_experiment_evolves_every_run_for_the_function_and_continues_only_with_it(tmp_path, capsys):
+    out = tmp_path / "exp"
+
+    def fitness(episode: btlang.Episode) -> float:
+        return mean_final_robot_x(episode)
+
+    stopped = btlang.experiment(CONFIG, 2, out, fresh=4, fitness=fitness, progress=lambda k, g: k == 1)
+    name = f"custom: {__name__}.{fitness.__qualname__}"
+    assert stopped.fitness == name and stopped.runs[0].fitness == name and not stopped.finished
+    first = stopped.runs[0]
+    alone = btlang.evolve(CONFIG, tmp_path / "alone", fresh=4, fitness=fitness)  # run 1's seed
+    assert [g.best for g in first.history] == [g.best for g in alone.history]
+    assert first.champion == alone.champion
+    with pytest.raises(btlang.BtlangError, match=rf"holds another experiment \(fitness '{name}' there, None"):
+        btlang.experiment(CONFIG, 2, out, fresh=4)
+    capsys.readouterr()
+    assert main(["experiment", "--resume", str(out), "--quiet"]) == 1
+    assert capsys.readouterr().err == (
+        f"btc experiment: error: {out}: its runs evolve for a Python fitness function ({name[:80]}), which "
+        "the plan names but cannot hold, so btc experiment cannot continue it "
+        "(btlang.experiment(..., fitness=f) can)\n")
+    done = btlang.experiment(CONFIG, 2, out, fresh=4, fitness=fitness)
+    assert done.finished and done.runs[1].fitness == name and btlang.open_experiment(out).fitness == name

@@ -420,3 +420,30 @@ def test_btlang_views_bad_arguments_say_what_is_wrong(sim_log, real_swarm_run, t
     with pytest.raises(btlang.BtlangError, match=r"^the tree does not fit <log>: "):
         btlang.view(log, tmp_path / "x.html", tree=small)
     assert not (tmp_path / "x.html").exists()
+
+
+def test_btlang_view_and_report_never_write_over_their_input_or_into_the_run(sim_log, real_swarm_run):
+    import btlang
+
+    store = Path(real_swarm_run) / "run.sqlite"
+    logs = Path(real_swarm_run) / "logs"
+    before = {p: p.read_bytes() for p in (store, Path(sim_log))}
+    usage = btlang.UsageError
+    in_run = f"{store}: is part of a run folder; refusing to write over it"
+    in_logs = "is in the run's logs/ folder, which the {} reads; refusing to write there"
+    for call, message in [
+        (lambda: btlang.view(sim_log, sim_log),
+         f"{sim_log}: is an input of this command; refusing to write over it"),
+        (lambda: btlang.view(real_swarm_run, store), in_run),
+        (lambda: btlang.view(TrajectoryLog.load(str(sim_log)), store), in_run),
+        (lambda: btlang.view(real_swarm_run, logs / "page.html"),
+         f"{logs / 'page.html'}: {in_logs.format('replay')}"),
+        (lambda: btlang.report(real_swarm_run, store, simulate=False), in_run),
+        (lambda: btlang.report(real_swarm_run, logs / "r.html", simulate=False),
+         f"{logs / 'r.html'}: {in_logs.format('report')}"),
+    ]:
+        with pytest.raises(usage) as raised:
+            call()
+        assert str(raised.value) == message
+    assert {p: p.read_bytes() for p in before} == before
+    assert not (logs / "page.html").exists() and not (logs / "r.html").exists()

@@ -169,6 +169,22 @@ def _describe(log: TrajectoryLog) -> str:
     return text
 
 
+def source_run(source: str) -> Path | None:
+    """The run directory ``source`` names (a directory holding run.sqlite, or that file), or None
+    for a log file; a BtlangError for a path that does not exist or a folder that is not a run."""
+    import os
+
+    from btlang.analysis.segments import is_run, run_directory
+
+    if not os.path.exists(source):
+        raise BtlangError(f"{source}: no such file or directory")
+    if is_run(source):
+        return run_directory(source)
+    if os.path.isdir(source):
+        raise BtlangError(f"{source}: not a run directory (no run.sqlite in it)")
+    return None
+
+
 def of_log(path: str, tree_file: str | None = None) -> Replay:
     """The replay of the trajectory log at ``path`` (``btc sim --log``, a run's segment log):
     the tree from ``tree_file`` when given (it must fit the log), else the one its meta names

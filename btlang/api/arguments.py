@@ -84,6 +84,19 @@ def path(name: str, value: Any) -> str:
     return os.fspath(value)
 
 
+def figure_path(value: Any) -> str:
+    """``value`` as the path of a figure to write: a ``.png`` or ``.svg`` path that is neither a
+    file of a run folder nor an SQLite database (``btlang.outputs.guard_output``), and writable."""
+    from btlang.analysis.figures import figure_format
+    from btlang.outputs import check_writable, guard_output
+
+    where = path("path", value)
+    figure_format(where)
+    guard_output(where)
+    check_writable(where)
+    return where
+
+
 def instance(name: str, value: Any, kind: type, how: str) -> Any:
     """``value`` if it is a ``kind`` (``how``: what to build one with)."""
     if not isinstance(value, kind):

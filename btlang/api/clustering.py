@@ -80,11 +80,9 @@ class SOM:
 
     def figure(self, path: str | os.PathLike[str]) -> None:
         """Write the paper's Figure 2a (``btc som -o``) to ``path`` (.png or .svg)."""
-        from btlang.analysis.figures import figure_format
         from btlang.analysis.som import draw, figure_title
 
-        where = check.path("path", path)
-        figure_format(where)
+        where = check.figure_path(path)
         draw(self._map, where, figure_title(self._map, self.min_fitness))
 
     def __repr__(self) -> str:

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from btlang.api import arguments as check
-from btlang.api.runs import Generation, Run, _from_summary, _pandas, open_run
+from btlang.api.runs import PAPER_FITNESS, Generation, Run, _from_summary, _pandas, open_run
 from btlang.errors import BtlangError, UsageError
 from btlang.evolution.config import EAConfig
 from btlang.evolution.experiment import ENGINES, FRESH, MAX_RUNS, Plan, run_directory
@@ -27,6 +27,7 @@ from btlang.evolution.experiment import ENGINES, FRESH, MAX_RUNS, Plan, run_dire
 if TYPE_CHECKING:
     import pandas
 
+    from btlang.evolution.episode import Episode, Fitness
     from btlang.evolution.run import GenerationSummary
 
 __all__ = ["Experiment", "experiment", "open_experiment"]
@@ -43,12 +44,14 @@ class Experiment:
     ``config``: the plan's ``EAConfig`` (run k has seed ``config.seed + k - 1``, every other
     setting shared); ``fresh``: held-out scenarios per candidate in each run's fresh evaluation;
     ``runs``: run k's ``Run`` at index k - 1 (``open_run`` of ``DIR/run-KK``), None for a run not
-    begun yet."""
+    begun yet; ``fitness``: ``paper``, or the name of the Python fitness its runs evolve for
+    (``experiment(..., fitness=f)``)."""
 
     directory: Path
     config: EAConfig
     fresh: int
     runs: tuple[Run | None, ...]
+    fitness: str = PAPER_FITNESS
 
     @property
     def seeds(self) -> tuple[int, ...]:
@@ -66,7 +69,8 @@ class Experiment:
                 "generations)")
 
     def _plan(self) -> Plan:
-        return Plan(len(self.runs), self.config, self.fresh)
+        return Plan(len(self.runs), self.config, self.fresh,
+                    None if self.fitness == PAPER_FITNESS else self.fitness)
 
     def _rows(self) -> list[dict[str, Any]]:
         from btlang.analysis.experiment import run_results
@@ -94,10 +98,8 @@ class Experiment:
         """Write Figure 2 (``btc experiment -o``) to ``path`` (.png or .svg): (a) every run's EA
         fitness by generation, (b) its real fitness by segment, each with the mean over runs."""
         from btlang.analysis.experiment import figure2
-        from btlang.analysis.figures import figure_format
 
-        where = check.path("path", path)
-        figure_format(where)
+        where = check.figure_path(path)
         figure2(self._rows(), where)
 
 
@@ -106,7 +108,7 @@ def _open(out: Path, plan: Plan) -> Experiment:
 
     runs = tuple(open_run(d) if (d / DB_NAME).exists() else None
                  for d in (run_directory(out, k) for k in range(1, plan.runs + 1)))
-    return Experiment(out, plan.config, plan.fresh, runs)
+    return Experiment(out, plan.config, plan.fresh, runs, plan.fitness or PAPER_FITNESS)
 
 
 def open_experiment(directory: str | os.PathLike[str]) -> Experiment:
@@ -155,7 +157,8 @@ class _Watch:
                     raise _Stopped
 
 
-def _run(out: Path, plan: Plan, engine: str, address: str | None, progress: Progress | None) -> None:
+def _run(out: Path, plan: Plan, engine: str, address: str | None, progress: Progress | None,
+         fitness: Fitness | None) -> None:
     """The runs of ``plan`` that have not finished, to their end or until ``progress`` says stop."""
     from btlang.evolution.experiment import pending_runs, run_pending
 
@@ -163,7 +166,7 @@ def _run(out: Path, plan: Plan, engine: str, address: str | None, progress: Prog
     if engine == "ray":
         watch = None if progress is None else _Watch(out, plan, progress)
         try:
-            run_pending(out, plan, pending, engine="ray", address=address, tick=watch)
+            run_pending(out, plan, pending, engine="ray", address=address, tick=watch, fitness=fitness)
         except _Stopped:
             return
         if watch is not None:
@@ -176,18 +179,24 @@ def _run(out: Path, plan: Plan, engine: str, address: str | None, progress: Prog
         if progress is not None and progress(k, _from_summary(summary)) is False:
             stop = True
 
-    run_pending(out, plan, pending, should_stop=lambda: stop, progress=None if progress is None else step)
+    run_pending(out, plan, pending, should_stop=lambda: stop, progress=None if progress is None else step,
+                fitness=fitness)
 
 
-def _checked(config: Any, runs: Any, fresh: Any, engine: Any, address: Any, progress: Any) -> Plan:
+def _checked(config: Any, runs: Any, fresh: Any, engine: Any, address: Any, progress: Any,
+             fitness: Any = None) -> Plan:
     """The plan of an ``experiment`` call, every argument checked (UsageError, BtlangError)."""
+    from btlang.api.runs import _check_callbacks
+    from btlang.evolution.episode import fitness_name
+
     check.instance("config", config, EAConfig, "btlang.EAConfig.preset('default', ...)")
     check.whole("runs", runs, high=MAX_RUNS)
     check.whole("fresh", fresh, low=0)
     check.engine(engine, address, ENGINES)
     if progress is not None and not callable(progress):
         raise UsageError(f"progress must be a function of (run, Generation), got {type(progress).__name__}")
-    plan = Plan(runs, config, fresh)
+    _check_callbacks(None, fitness)
+    plan = Plan(runs, config, fresh, None if fitness is None else fitness_name(fitness))
     config.simulation()  # a bad model or world is refused before anything is written
     config.reality()
     return plan
@@ -195,7 +204,8 @@ def _checked(config: Any, runs: Any, fresh: Any, engine: Any, address: Any, prog
 
 def experiment(config: EAConfig, runs: int, directory: str | os.PathLike[str], *, fresh: int = FRESH,
                engine: str = "local", address: str | None = None,
-               progress: Callable[[int, Generation], object] | None = None) -> Experiment:
+               progress: Callable[[int, Generation], object] | None = None,
+               fitness: Callable[[Episode], float] | None = None) -> Experiment:
     """Run the paper's experiment that ``btc experiment`` runs: ``runs`` independent runs of the
     island-model EA with ``config``'s settings, run k in ``directory/run-KK`` with seed
     ``config.seed + k - 1``, each ending with the fresh evaluation of its candidates on ``fresh``
@@ -209,15 +219,20 @@ def experiment(config: EAConfig, runs: int, directory: str | os.PathLike[str], *
     on a local Ray or the cluster at ``address``). ``progress(run, generation)`` is called after
     every generation of every run (with Ray: as the run stores record them, every few seconds);
     returning ``False`` stops the experiment after that generation, to be continued later.
-    Raises ``UsageError`` for a bad argument and ``BtlangError`` for bad settings."""
+    ``fitness(episode)``: a fitness of your own for every run, as ``evolve``'s (the plan records
+    its name: continuing the experiment needs the same function again, and ``btc experiment
+    --resume`` cannot continue it); on Ray it travels to the workers as Ray pickles functions (by
+    value when defined in a script or notebook, by reference when imported from a module, which
+    every worker must then be able to import). Raises ``UsageError`` for a bad argument and
+    ``BtlangError`` for bad settings."""
     from btlang.evolution.experiment import continue_plan
 
-    plan = _checked(config, runs, fresh, engine, address, progress)
+    plan = _checked(config, runs, fresh, engine, address, progress, fitness)
     out = Path(check.path("directory", directory))
     if address:
         from btlang.evolution.ray_engine import check_address
 
         check_address(address)  # before the experiment folder is made
     continue_plan(out, plan)
-    _run(out, plan, engine, address, progress)
+    _run(out, plan, engine, address, progress, fitness)
     return _open(out, plan)

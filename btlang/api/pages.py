@@ -29,8 +29,8 @@ def view(source: TrajectoryLog | Run | str | os.PathLike[str], path: str | os.Pa
     the run kept, each robot with its own evolved tree). ``tree``: for a log, the tree every robot
     ran (default: the one the log names). Raises ``UsageError`` for bad arguments and
     ``BtlangError`` for a source that cannot be shown."""
-    from btlang.analysis.replay import build_page, of_log, of_run, of_trajectory
-    from btlang.analysis.segments import is_run
+    from btlang.analysis.replay import build_page, of_log, of_run, of_trajectory, source_run
+    from btlang.outputs import check_writable, guard_output, guard_page
 
     out = check.path("path", path)
     if tree is not None:
@@ -42,20 +42,22 @@ def view(source: TrajectoryLog | Run | str | os.PathLike[str], path: str | os.Pa
     if isinstance(source, TrajectoryLog):
         if segment is not None:
             raise UsageError("segment is for a run")
+        guard_output(out)
+        check_writable(out)
         replay = of_trajectory(source, tree)
     else:
         where = check.path("source", source)
-        if not os.path.exists(where):
-            raise BtlangError(f"{where}: no such file or directory")
-        if is_run(where):
+        directory = source_run(where)
+        if directory is not None:
             if tree is not None:
                 raise UsageError("tree is for a log; a run names each robot's tree itself")
-            replay = of_run(where, segment)
+            guard_page(out, directory, [where], "the replay")
+            replay = of_run(str(directory), segment)
         else:
             if segment is not None:
                 raise UsageError("segment is for a run")
-            if os.path.isdir(where):
-                raise BtlangError(f"{where}: not a run directory (no run.sqlite in it)")
+            guard_output(out, [where])
+            check_writable(out)
             replay = of_log(where) if tree is None else of_trajectory(TrajectoryLog.load(where), tree, where)
     return _written(out, build_page(replay))
 
@@ -68,10 +70,13 @@ def report(run: Run | str | os.PathLike[str], path: str | os.PathLike[str], *, s
     ``BtlangError`` for a directory that is not a run."""
     from btlang.analysis.report import build_report
     from btlang.analysis.segments import run_directory
+    from btlang.evolution.store import DB_NAME
+    from btlang.outputs import guard_page
 
     out = check.path("path", path)
     check.flag("simulate", simulate)
     directory = run_directory(run.directory if isinstance(run, Run) else check.path("run", run))
+    guard_page(out, directory, [str(directory / DB_NAME)], "the report")
     return _written(out, build_report(directory, simulate=simulate))
 
 

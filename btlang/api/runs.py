@@ -23,9 +23,10 @@ import numpy as np
 
 from btlang.api import arguments as check
 from btlang.ast import Node
-from btlang.errors import BtlangError, UsageError
+from btlang.errors import UsageError
 from btlang.evolution.config import EAConfig
 from btlang.evolution.episode import Episode
+from btlang.evolution.network import Network
 
 if TYPE_CHECKING:
     import pandas
@@ -35,8 +36,8 @@ if TYPE_CHECKING:
     from btlang.evolution.run import Evolution, GenerationSummary
     from btlang.evolution.store import RunStore
 
-__all__ = ["EAConfig", "Episode", "Generation", "Run", "evaluate_fresh", "evolve", "make_keys", "open_run",
-           "resume"]
+__all__ = ["EAConfig", "Episode", "Generation", "Network", "Run", "evaluate_fresh", "evolve", "island",
+           "make_keys", "open_run", "resume"]
 
 TABLES = ("population", "generations", "individuals", "migrations", "fresh")
 PAPER_FITNESS = "paper"  # Run.fitness of a run evolved for the paper's f_evo (no "fitness" in its store)
@@ -197,47 +198,100 @@ def open_run(directory: str | os.PathLike[str]) -> Run:
 
 def evolve(config: EAConfig, directory: str | os.PathLike[str], *,
            progress: Callable[[Generation], object] | None = None, fresh: int = 256,
-           fitness: Callable[[Episode], float] | None = None) -> Run:
+           fitness: Callable[[Episode], float] | None = None, engine: str = "local",
+           address: str | None = None, actors: int | None = None, network: Network | None = None) -> Run:
     """Run the island-model EA that ``btc evolve`` runs, with ``config``'s settings, recording
     everything in a new run directory ``directory`` (``btc runs show DIR`` reads it; an interrupted
-    run continues with ``btc evolve --resume DIR``), and return it as a ``Run``.
+    run continues with ``resume(DIR)`` or ``btc evolve --resume DIR``), and return it as a ``Run``.
 
     ``progress(generation)`` is called after every generation with its ``Generation``; returning
     ``False`` stops the run after that generation (status ``interrupted``). At the end the
     candidates are evaluated afresh on ``fresh`` held-out scenarios each (0: skip), and the best
     by that fresh fitness is written as ``DIR/best.bt`` and reduced as ``DIR/best.reduced.bt``:
     ``Run.champion``. Build ``config`` with ``EAConfig.preset("default", islands=..., pop=...,
-    elite=..., ...)`` (docs/evolution.md gives every setting).
+    ...)`` (docs/evolution.md gives every setting).
 
     ``fitness(episode)``: a fitness of your own, a finite real number for each simulation's
     ``Episode`` (higher is fitter), used by the EA instead of the paper's f_evo and by the fresh
     evaluation instead of f_raw, so it also picks the champion; the real swarm's segments keep the
     paper's f_real. An exception it raises propagates as it is; ``btc evolve --resume`` cannot
     continue such a run (the store names the function but cannot hold it): ``resume(directory,
-    fitness=f)`` does. Raises ``BtlangError``
+    fitness=f)`` does.
+
+    ``engine="ray"`` (``btc evolve --engine ray``): the simulations on ``actors`` Ray actors
+    (default: one per island, up to the CPUs), on a local Ray or the cluster at ``address``; the
+    same run as in this process. ``network`` (``btc evolve --bind/--peer``): this process's
+    islands exchange migrants with islands in other processes or machines (``Network``; not
+    reproducible, and not with Ray). Raises ``UsageError`` for a bad argument, ``BtlangError``
     for bad settings, a directory that already holds a run, or a fitness result that is not a
     finite real number."""
+    from btlang.evolution import launch
     from btlang.evolution.episode import fitness_name
-    from btlang.evolution.run import CHECKPOINT, Evolution, default_evaluator
-    from btlang.evolution.store import DB_NAME, RunStore
 
     check.instance("config", config, EAConfig, "btlang.EAConfig.preset('default', ...)")
     check.whole("fresh", fresh, low=0)
     _check_callbacks(progress, fitness)
+    settings = _engine(engine, address, actors, network, config.islands)
     out = Path(check.path("directory", directory))
     config.simulation()  # a bad model or world is refused before anything is written
     config.reality()
-    if (out / CHECKPOINT).exists() or (out / DB_NAME).exists():
-        raise BtlangError(f"{out}: already holds a run (open it with btlang.open_run, continue it with "
-                          f"btc evolve --resume {out}, or evolve into another directory)")
     named = None if fitness is None else fitness_name(fitness)
-    store = RunStore.create(out, config.to_dict() if named is None else dict(config.to_dict(), fitness=named))
-    try:
-        evo = Evolution.new(config, default_evaluator(config, fitness), out_dir=out, store=store)
-    except BaseException:
-        store.close("failed")
-        raise
+    evo, store = launch.start(config, out, fitness=fitness, named=named, engine=settings,
+                              network=None if network is None else network.settings(), warn=_warn)
     return _run_to_end(evo, store, out, progress, fresh, fitness, named)
+
+
+def island(config: EAConfig, directory: str | os.PathLike[str], network: Network, *, index: int = 0,
+           progress: Callable[[Generation], object] | None = None, fresh: int = 0,
+           fitness: Callable[[Episode], float] | None = None) -> Run:
+    """One island of a networked island model in this process (``btc island``): island number
+    ``index`` (unique among its peers) of ``config``'s settings, without a real swarm, exchanging
+    migrants over ``network``, recording in ``directory/island-INDEX`` (``btc runs show
+    directory`` reads every island's store together). The island's fittest is written as its
+    ``best.bt``; ``fresh`` held-out scenarios (default 0, as ``btc island``) evaluate its
+    candidates first. An interrupted island continues with ``resume(directory/island-INDEX)``.
+    ``progress`` and ``fitness`` as for ``evolve``; the same exceptions."""
+    from btlang.evolution import launch
+    from btlang.evolution.episode import fitness_name
+
+    check.instance("config", config, EAConfig, "btlang.EAConfig.preset('default', ...)")
+    check.instance("network", network, Network, "btlang.Network('tcp://*:5701', peers=(...))")
+    check.whole("index", index, low=0)
+    check.whole("fresh", fresh, low=0)
+    _check_callbacks(progress, fitness)
+    one = config.with_overrides(islands=1, island_offset=index, real_swarm=False)
+    out = Path(check.path("directory", directory)) / f"island-{index}"
+    one.simulation()
+    named = None if fitness is None else fitness_name(fitness)
+    evo, store = launch.start(one, out, fitness=fitness, named=named, network=network.settings(),
+                              extra={"island": index}, warn=_warn)
+    return _run_to_end(evo, store, out, progress, fresh, fitness, named)
+
+
+def _engine(engine: object, address: object, actors: object, network: object, islands: int) -> dict | None:
+    """The engine settings of an ``evolve`` call (None: this process), every argument checked."""
+    from btlang.evolution.launch import ray_settings
+
+    check.engine(engine, address)
+    if network is not None:
+        check.instance("network", network, Network, "btlang.Network('tcp://*:5701', peers=(...))")
+    if engine != "ray":
+        if actors is not None:
+            raise UsageError("actors needs engine='ray'")
+        return None
+    if network is not None:
+        raise UsageError("engine='ray' runs a run's islands together; network links runs over ZeroMQ")
+    if actors is not None:
+        check.whole("actors", actors, low=1, high=islands)
+    return ray_settings(address if isinstance(address, str) else None,
+                        actors if isinstance(actors, int) else None, islands)
+
+
+def _warn(message: str) -> None:
+    """A warning the API gives (an open network link), as Python warnings are given."""
+    import warnings
+
+    warnings.warn(message, stacklevel=4)
 
 
 def _run_to_end(evo: Evolution, store: RunStore, out: Path, progress: Callable[[Generation], object] | None,
@@ -260,18 +314,20 @@ def _run_to_end(evo: Evolution, store: RunStore, out: Path, progress: Callable[[
 
 def resume(directory: str | os.PathLike[str], *, progress: Callable[[Generation], object] | None = None,
            fresh: int = 256, fitness: Callable[[Episode], float] | None = None,
-           generations: int | None = None, minutes: float | None = None) -> Run:
+           generations: int | None = None, minutes: float | None = None, network: Network | None = None,
+           address: str | None = None, actors: int | None = None) -> Run:
     """Continue the run in ``directory`` from its checkpoint (``btc evolve --resume DIR``), to its
     end or to ``generations`` in all (or ``minutes`` of experiment time), with ``progress`` and
     ``fresh`` as for ``evolve``; the same run as one that never stopped, and the run as a ``Run``.
 
     A run evolved for a fitness of your own (``evolve(..., fitness=f)``; ``Run.fitness`` names it)
     continues only with that function again as ``fitness`` (its module and name must be the ones
-    the store recorded), and a run of the paper's fitness only without one. A run that exchanges
-    migrants over the network continues only with ``btc evolve --resume``. Raises ``BtlangError``
-    for a directory without a checkpoint, a damaged one or such a mismatch."""
-    from btlang.evolution.run import Evolution, default_evaluator, saved_network
-    from btlang.evolution.store import RunStore
+    the store recorded), and a run of the paper's fitness only without one. A run on Ray resumes
+    on Ray (``address``/``actors`` move it to another cluster or actor count); a networked run or
+    island (``btlang.island``: give ``directory/island-INDEX``) resumes on its saved network, or on
+    ``network`` instead. Raises ``BtlangError`` for a directory without a checkpoint, a damaged one
+    or such a mismatch."""
+    from btlang.evolution import launch
 
     out = Path(check.path("directory", directory))
     check.whole("fresh", fresh, low=0)
@@ -280,18 +336,15 @@ def resume(directory: str | os.PathLike[str], *, progress: Callable[[Generation]
     if minutes is not None:
         check.number("minutes", minutes, 0.0, 1e7)
     _check_callbacks(progress, fitness)
-    if saved_network(out) is not None:
-        raise BtlangError(f"{out}: exchanges migrants over the network; continue it with "
-                          f"btc evolve --resume {out}")
-    store = RunStore.open(out)
-    try:
-        named = _same_fitness(store, fitness, out, "continue")
-        config = EAConfig.from_dict(store.config)
-        evo = Evolution.resume(out, default_evaluator(config, fitness), store=store, generations=generations,
-                               minutes=minutes)
-    except BaseException:
-        store.close(None)
-        raise
+    if network is not None:
+        check.instance("network", network, Network, "btlang.Network('tcp://*:5701', peers=(...))")
+    if address is not None and not isinstance(address, str):
+        raise UsageError(f"address must be a str (HOST:PORT), got {type(address).__name__}")
+    if actors is not None:
+        check.whole("actors", actors, low=1)
+    settings = None if network is None else network.settings()
+    evo, store, named = launch.resume(out, fitness=fitness, network=settings, address=address, actors=actors,
+                                      generations=generations, minutes=minutes, warn=_warn)
     return _run_to_end(evo, store, out, progress, fresh, fitness, named)
 
 
@@ -308,15 +361,9 @@ def _same_fitness(store: RunStore, fitness: Callable[[Episode], float] | None, o
                   doing: str) -> str | None:
     """The store's name of the run's own fitness function (None: the paper's), when ``fitness`` is
     that function again (or None for a run of the paper's fitness); else a BtlangError."""
-    from btlang.evolution.episode import fitness_name
+    from btlang.evolution.episode import same_fitness
 
-    named = store.config.get("fitness")
-    given = None if fitness is None else fitness_name(fitness)
-    if named != given:
-        was = "the paper's fitness" if named is None else f"a fitness of its own ({str(named)[:80]})"
-        now = "no fitness function" if given is None else f"fitness={given[len('custom: '):]}"
-        raise BtlangError(f"{out}: evolved for {was}; it cannot {doing} with {now}")
-    return None if named is None else str(named)
+    return same_fitness(store.config.get("fitness"), fitness, out, doing)
 
 
 def evaluate_fresh(run: Run | str | os.PathLike[str], *, n: int = 256, start: str = "random",

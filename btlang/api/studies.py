@@ -55,11 +55,9 @@ class Perturbation:
 
     def figure(self, path: str | os.PathLike[str]) -> None:
         """Write the paper's Figure 4a (``btc perturb -o``) to ``path`` (.png or .svg)."""
-        from btlang.analysis.figures import figure_format
         from btlang.analysis.perturb import draw_study
 
-        where = check.path("path", path)
-        figure_format(where)
+        where = check.figure_path(path)
         draw_study(self._study, where)
 
     def __repr__(self) -> str:
@@ -151,11 +149,9 @@ class Scaling:
 
     def figure(self, path: str | os.PathLike[str]) -> None:
         """Write the paper's Figure 4b (``btc scale -o``) to ``path`` (.png or .svg)."""
-        from btlang.analysis.figures import figure_format
         from btlang.analysis.scaling import draw_scaling
 
-        where = check.path("path", path)
-        figure_format(where)
+        where = check.figure_path(path)
         runs = len(next(iter(self.fitness.values())))
         title = f"{runs} runs per size, {self.config.seconds:g} s, seed {self.seed}"
         draw_scaling(self.table(), title, where)

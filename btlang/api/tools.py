@@ -18,13 +18,13 @@ from btlang.api import arguments as check
 from btlang.ast import Node, node_count
 from btlang.errors import UsageError
 from runtime.config import MAX_ROBOTS, PROFILES, SimConfig
+from runtime.world import COMPILE_SLOTS
 
 if TYPE_CHECKING:
     import numpy as np
 
 __all__ = ["Coverage", "Tick", "coverage", "generated_code", "tick"]
 
-COMPILE_SLOTS = 1024  # btc compile's --sims
 ORIGIN = "<tree>"  # what the header of generated_code names the tree
 
 

@@ -13,8 +13,8 @@ from typing import Any
 from btlang.analysis.figures import figure_format
 from btlang.analysis.progress import stoppable
 from btlang.analysis.tables import Row, format_table, write_csv, write_json
-from btlang.cli.outputs import guard_output
 from btlang.errors import UsageError
+from btlang.outputs import guard_output
 
 
 def add_output_arguments(parser: argparse.ArgumentParser, figure: str | None) -> None:

@@ -13,10 +13,11 @@ from __future__ import annotations
 import argparse
 import sys
 
-from btlang.cli.outputs import guard_output, write_text_atomic
 from btlang.errors import UsageError
+from btlang.outputs import guard_output, write_text_atomic
 from btlang.parser import parse_file
 from runtime.config import MAX_ROBOTS, PROFILES, SimConfig, load_model
+from runtime.world import COMPILE_SLOTS
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -24,7 +25,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-o", "--output", metavar="OUT.py", help="where to write the source (default stdout)")
     parser.add_argument("--robots", type=int, default=SimConfig().robots, help="swarm size (default 9)")
     parser.add_argument("--profile", choices=sorted(PROFILES), default="fast", help="physics profile")
-    parser.add_argument("--sims", type=int, default=1024, help="simulation slots to allocate (default 1024)")
+    parser.add_argument("--sims", type=int, default=COMPILE_SLOTS,
+                        help=f"simulation slots to allocate (default {COMPILE_SLOTS})")
     parser.add_argument("--model", metavar="FILE",
                         help="a JSON model file overriding robot, arena, controller and physics numbers")
 

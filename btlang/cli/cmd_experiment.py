@@ -89,7 +89,7 @@ def _plan(args: argparse.Namespace) -> tuple[Path, Plan]:
 
 def _outputs(args: argparse.Namespace, out: Path) -> None:
     from btlang.analysis.figures import figure_format
-    from btlang.cli.outputs import guard_output
+    from btlang.outputs import guard_output
 
     args.output = args.output or str(out / "figure2.png")
     args.json = args.json or str(out / "table2.json")
@@ -166,6 +166,10 @@ def run(args: argparse.Namespace) -> int:
     out, plan = _plan(args)
     c = plan.config
     pending = pending_runs(out, plan)
+    if pending and plan.fitness is not None:
+        raise BtlangError(f"{out}: its runs evolve for a Python fitness function ({plan.fitness[:80]}), "
+                          "which the plan names but cannot hold, so btc experiment cannot continue it "
+                          "(btlang.experiment(..., fitness=f) can)")
     if not args.quiet:
         print(f"btc experiment: {plan.runs} runs of {c.ea} EA, {c.islands} islands x {c.pop}, "
               f"{c.total_generations} generations, seeds {c.seed}..{c.seed + plan.runs - 1}; "

@@ -13,8 +13,8 @@ import argparse
 import sys
 
 from btlang.ast import Node, strip_prefix, with_prefix
-from btlang.cli.outputs import guard_output, write_text_atomic
 from btlang.errors import UsageError
+from btlang.outputs import guard_output, write_text_atomic
 from btlang.parser import parse_file, to_text
 from btlang.reducer.driver import DEFAULT_STEP_LIMIT, reduce_tree
 from btlang.reducer.report import explain

@@ -11,9 +11,9 @@ import argparse
 import os
 from typing import TYPE_CHECKING
 
-from btlang.cli.outputs import guard_output
 from btlang.errors import BtlangError
 from btlang.files import atomic_file
+from btlang.outputs import guard_output
 
 if TYPE_CHECKING:
     from runtime.trajlog import TrajectoryLog

@@ -9,12 +9,9 @@ opens offline in any browser. The run is only read; the page is written atomical
 from __future__ import annotations
 
 import argparse
-import os
-from pathlib import Path
 
 from btlang.analysis.progress import stoppable
-from btlang.cli.outputs import guard_output, write_text_atomic
-from btlang.errors import BtlangError, UsageError
+from btlang.outputs import guard_page, write_text_atomic
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -26,31 +23,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "segment log is still drawn")
 
 
-def check_writable(output: str) -> None:
-    """A one-line error, before any work, when ``output`` cannot be written."""
-    out = Path(output)
-    folder = out.parent if str(out.parent) else Path(".")
-    if out.is_dir():
-        raise BtlangError(f"{output}: cannot write: it is a folder")
-    if not folder.is_dir():
-        raise BtlangError(f"{output}: cannot write: no folder {folder}")
-    if not os.access(folder, os.W_OK | os.X_OK) or (out.exists() and not os.access(out, os.W_OK)):
-        raise BtlangError(f"{output}: cannot write: permission denied")
-
-
 def run(args: argparse.Namespace) -> int:
     from btlang.analysis.report import build_report
     from btlang.analysis.segments import run_directory
     from btlang.evolution.store import DB_NAME
 
     directory = run_directory(args.run)
-    guard_output(args.output, [args.run, str(directory / DB_NAME)])
-    target = Path(os.path.abspath(args.output)).parent
-    for inside in (directory / "analysis", directory / "logs"):  # what the report reads: never written
-        if target == Path(os.path.abspath(inside)):
-            raise UsageError(f"{args.output}: is in the run's {inside.name}/ folder, which the report "
-                             "reads; refusing to write there")
-    check_writable(args.output)
+    guard_page(args.output, directory, [args.run, str(directory / DB_NAME)], "the report")
     page = build_report(directory, simulate=not args.no_sim)
     with stoppable():
         write_text_atomic(args.output, page)

@@ -16,13 +16,13 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import IO
 
-from btlang.cli.outputs import guard_output
 from btlang.errors import BtlangError, UsageError, shown
 from btlang.evolution import listing
 from btlang.evolution.listing import aligned as _table
 from btlang.evolution.listing import fmt as _fmt
 from btlang.evolution.store import DB_NAME, RunStore, find_runs
 from btlang.files import atomic_file
+from btlang.outputs import guard_output
 
 DEFAULT_RUNS_DIR = listing.DEFAULT_FOLDER
 

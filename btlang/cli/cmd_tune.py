@@ -184,7 +184,7 @@ def _draw(path: str, history: list[Any], before: np.ndarray, after: np.ndarray) 
 
 def run(args: argparse.Namespace) -> int:
     from btlang.analysis.progress import progress, stoppable
-    from btlang.cli.outputs import guard_output, write_text_atomic
+    from btlang.outputs import guard_output, write_text_atomic
     from btlang.parser import parse_file, to_text
     from runtime.config import SimConfig
 

@@ -8,12 +8,10 @@ is shown (``--segment K``, default the last one kept), each robot with the tree 
 from __future__ import annotations
 
 import argparse
-import os
-from pathlib import Path
 
 from btlang.analysis.progress import stoppable
-from btlang.cli.outputs import guard_output, write_text_atomic
-from btlang.errors import BtlangError, UsageError
+from btlang.errors import UsageError
+from btlang.outputs import check_writable, guard_output, guard_page, write_text_atomic
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -29,29 +27,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from btlang.analysis.replay import build_page, of_log, of_run
-    from btlang.analysis.segments import is_run, run_directory
-    from btlang.cli.cmd_report import check_writable
+    from btlang.analysis.replay import build_page, of_log, of_run, source_run
 
-    if not os.path.exists(args.source):
-        raise BtlangError(f"{args.source}: no such file or directory")
-    if is_run(args.source):
+    directory = source_run(args.source)
+    if directory is not None:
         if args.tree is not None:
             raise UsageError("--tree is for a LOG; a run names each robot's tree itself")
-        directory = run_directory(args.source)
-        guard_output(args.output, [args.source])
-        target = Path(os.path.abspath(args.output)).parent
-        for inside in (directory / "analysis", directory / "logs"):  # what the run's readers read
-            if target == Path(os.path.abspath(inside)):
-                raise UsageError(f"{args.output}: is in the run's {inside.name}/ folder; refusing to "
-                                 "write there")
-        check_writable(args.output)
+        guard_page(args.output, directory, [args.source], "the replay")
         replay = of_run(str(directory), args.segment)
     else:
         if args.segment is not None:
             raise UsageError("--segment is for a RUN directory")
-        if os.path.isdir(args.source):
-            raise BtlangError(f"{args.source}: not a run directory (no run.sqlite in it)")
         guard_output(args.output, [args.source, args.tree])
         check_writable(args.output)
         replay = of_log(args.source, args.tree)

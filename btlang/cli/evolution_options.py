@@ -16,7 +16,7 @@ from types import FrameType
 from typing import TYPE_CHECKING
 
 from btlang.cli.arguments import duration, positive_float
-from btlang.errors import BtlangError, UsageError, shown
+from btlang.errors import BtlangError, UsageError
 from btlang.evolution.config import EA_PRESETS, RANKINGS, STARTS, EAConfig, scaled_to_pop
 from runtime.taichi_env import ARCHES
 
@@ -217,8 +217,9 @@ def network_settings(args: argparse.Namespace, saved: dict | None) -> dict | Non
         if args.keys:
             raise UsageError("--keys is for networked runs; give --bind ADDR as well")
         return None
-    check_addresses(bind, peers)
-    return {"bind": bind, "peers": peers, "pace": pace, "keys": keys}
+    from btlang.evolution.network import Network
+
+    return Network(bind, tuple(peers), pace, keys).settings()
 
 
 def add_keys_option(p: argparse.ArgumentParser) -> None:
@@ -227,25 +228,12 @@ def add_keys_option(p: argparse.ArgumentParser) -> None:
                         "holders can send this process migrants (kept for --resume)")
 
 
-def check_addresses(bind: str | None, peers: list[str]) -> None:
-    """--bind and --peer values in a form ZeroMQ takes (UsageError otherwise)."""
-    from btlang.evolution.transport import endpoint
-
-    with flag_values():
-        for address in ([bind] if bind else []) + list(peers):
-            endpoint(address)
-
-
 def open_transport(network: dict, island: int, command: str) -> ZmqTransport:
-    """The ZeroMQ transport of a networked run: authenticated with the swarm's keys when
-    ``network["keys"]`` names them, else open, with a warning saying so."""
-    from btlang.evolution.transport import ZmqTransport, load_keys
+    """The ZeroMQ transport of a networked run (``btlang.evolution.network.open_link``), with the
+    warning of an open link printed as ``btc COMMAND``'s."""
+    from btlang.evolution.network import open_link
 
-    keys = load_keys(network["keys"]) if network.get("keys") else None
-    transport = ZmqTransport(network["bind"], network["peers"], island, keys=keys)
-    if keys is None:
-        where = shown(transport.bound_endpoint)
-        print(f"btc {command}: warning: the link on {where} is open: anyone who can reach it or a peer's "
-              "address can send migrants (make keys with btc keys DIR, then give --keys DIR on every "
-              "machine)", file=sys.stderr, flush=True)
-    return transport
+    def warn(message: str) -> None:
+        print(f"btc {command}: warning: {message}", file=sys.stderr, flush=True)
+
+    return open_link(network, island, warn)

@@ -136,3 +136,15 @@ def qualified_name(fitness: object) -> str:
 def fitness_name(fitness: Fitness) -> str:
     """What the run store records for a run evolved with ``fitness``."""
     return f"custom: {qualified_name(fitness)}"
+
+
+def same_fitness(recorded: object, fitness: Fitness | None, where: object, doing: str) -> str | None:
+    """``recorded`` (a run store's or plan's name of its fitness function; None: the paper's) when
+    ``fitness`` is that function again (or None for the paper's); else a BtlangError saying that
+    ``where`` cannot ``doing`` with it."""
+    given = None if fitness is None else fitness_name(fitness)
+    if recorded != given:
+        was = "the paper's fitness" if recorded is None else f"a fitness of its own ({str(recorded)[:80]})"
+        now = "no fitness function" if given is None else f"fitness={given[len('custom: '):]}"
+        raise BtlangError(f"{where}: evolved for {was}; it cannot {doing} with {now}")
+    return None if recorded is None else str(recorded)

@@ -26,6 +26,7 @@ from btlang.evolution.config import EAConfig
 from btlang.files import atomic_write
 
 if TYPE_CHECKING:
+    from btlang.evolution.episode import Fitness
     from btlang.evolution.run import GenerationSummary
 
 PLAN = "experiment.json"
@@ -39,17 +40,22 @@ ENGINES = ("local", "ray")
 @dataclass(frozen=True)
 class Plan:
     """What an experiment is: ``runs`` runs of ``config`` (run k with seed ``config.seed + k - 1``),
-    each ending with a fresh evaluation of ``fresh`` held-out scenarios per candidate."""
+    each ending with a fresh evaluation of ``fresh`` held-out scenarios per candidate; ``fitness``:
+    the run stores' name of the Python fitness the runs evolve for (``btlang.experiment(...,
+    fitness=f)``), None for the paper's."""
 
     runs: int
     config: EAConfig
     fresh: int = FRESH
+    fitness: str | None = None
 
     def __post_init__(self) -> None:
         if type(self.runs) is not int or not 1 <= self.runs <= MAX_RUNS:
             raise BtlangError(f"an experiment has 1..{MAX_RUNS} runs, got {self.runs!r}")
         if type(self.fresh) is not int or self.fresh < 0:
             raise BtlangError(f"fresh must be 0 or a number of held-out scenarios, got {self.fresh!r}")
+        if self.fitness is not None and not isinstance(self.fitness, str):
+            raise BtlangError(f"fitness must be the name of a fitness function, got {self.fitness!r}")
         if self.config.seed + self.runs - 1 >= 2**32:
             raise BtlangError(f"seeds {self.config.seed}..{self.config.seed + self.runs - 1} pass 2**32-1: "
                               "choose a smaller --seed")
@@ -59,7 +65,8 @@ class Plan:
         return self.config.with_overrides(seed=self.config.seed + k - 1)
 
     def to_json(self) -> dict[str, Any]:
-        return {"format": PLAN_FORMAT, "runs": self.runs, "fresh": self.fresh,
+        named = {} if self.fitness is None else {"fitness": self.fitness}
+        return {"format": PLAN_FORMAT, "runs": self.runs, "fresh": self.fresh, **named,
                 "config": self.config.to_dict()}
 
     @staticmethod
@@ -69,7 +76,7 @@ class Plan:
             found = data.get("format") if isinstance(data, dict) else type(data).__name__
             raise BtlangError(f"{where}: not an experiment plan of format {PLAN_FORMAT} (found {found!r})")
         try:
-            return Plan(data["runs"], EAConfig.from_dict(data["config"]), data["fresh"])
+            return Plan(data["runs"], EAConfig.from_dict(data["config"]), data["fresh"], data.get("fitness"))
         except KeyError as e:
             raise BtlangError(f"{where}: damaged experiment plan: no {e.args[0]!r}") from None
         except (TypeError, ValueError, AttributeError) as e:
@@ -114,7 +121,7 @@ def continue_plan(out: Path, plan: Plan) -> None:
 def _settings(plan: Plan) -> dict[str, Any]:
     """A plan's settings, flat and as its JSON reads back (tuples as lists), for comparing."""
     data = json.loads(json.dumps(plan.to_json()))
-    return {"runs": data["runs"], "fresh": data["fresh"], **data["config"]}
+    return {"runs": data["runs"], "fresh": data["fresh"], "fitness": data.get("fitness"), **data["config"]}
 
 
 def pending_runs(out: Path, plan: Plan) -> list[int]:
@@ -125,25 +132,30 @@ def pending_runs(out: Path, plan: Plan) -> list[int]:
 def run_pending(out: Path, plan: Plan, runs: list[int], *, engine: str = "local", address: str | None = None,
                 should_stop: Callable[[], bool] | None = None, on_run: Callable[[int], None] | None = None,
                 progress: Callable[[int, GenerationSummary], None] | None = None,
-                tick: Callable[[], None] | None = None) -> bool:
+                tick: Callable[[], None] | None = None, fitness: Fitness | None = None) -> bool:
     """Bring ``runs`` (numbers 1..plan.runs) of the experiment in ``out`` to their end. Engine
     ``local``: one after another in this process, ``on_run(k)`` before run k starts,
     ``progress(k, summary)`` after each of its generations, until ``should_stop()`` (then
     False: the rest stay to continue). Engine ``ray``: as Ray tasks (``ray_engine.run_all``, on
-    the cluster at ``address`` or a local Ray), ``tick()`` about every second."""
+    the cluster at ``address`` or a local Ray), ``tick()`` about every second. ``fitness``: the
+    function the plan's runs evolve for (its name is ``plan.fitness``; None for the paper's)."""
+    from btlang.evolution.episode import same_fitness
+
     if engine not in ENGINES:
         raise BtlangError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
+    same_fitness(plan.fitness, fitness, out, "continue")
     if engine == "ray":
         from btlang.evolution.ray_engine import run_all
 
         if runs:
-            run_all(plan, out, runs, address, tick or (lambda: None))
+            run_all(plan, out, runs, address, tick or (lambda: None), fitness)
         return True
     for k in runs:
         if on_run is not None:
             on_run(k)
         step = None if progress is None else (lambda summary, k=k: progress(k, summary))
-        if run_one(plan.run_config(k), run_directory(out, k), plan.fresh, should_stop, step) != "finished":
+        if run_one(plan.run_config(k), run_directory(out, k), plan.fresh, should_stop, step,
+                   fitness) != "finished":
             return False
     return True
 
@@ -206,14 +218,19 @@ def clear_unbegun(directory: Path) -> None:
 
 
 def run_one(config: EAConfig, directory: Path, fresh: int, should_stop: Callable[[], bool] | None = None,
-            progress: Callable[[GenerationSummary], None] | None = None) -> str:
+            progress: Callable[[GenerationSummary], None] | None = None,
+            fitness: Fitness | None = None) -> str:
     """Bring the run in ``directory`` to its end: start it (``config``), or resume it from its
     checkpoint, or leave it when finished; then the fresh evaluation and best.bt, as ``btc
-    evolve`` ends. ``progress(summary)`` follows each generation. Returns "finished", or
-    "interrupted" when ``should_stop()`` stopped it."""
+    evolve`` ends. ``progress(summary)`` follows each generation; ``fitness``: a Python fitness
+    for the EA and the fresh evaluation (as ``btlang.evolve``'s; None: the paper's). Returns
+    "finished", or "interrupted" when ``should_stop()`` stopped it."""
+    from btlang.evolution.episode import fitness_name, same_fitness
     from btlang.evolution.results import finish_run
-    from btlang.evolution.run import Evolution
+    from btlang.evolution.run import Evolution, default_evaluator
     from btlang.evolution.store import DB_NAME, RunStore
+
+    named = None if fitness is None else fitness_name(fitness)
 
     state = run_state(directory)
     if state == "finished":
@@ -224,17 +241,21 @@ def run_one(config: EAConfig, directory: Path, fresh: int, should_stop: Callable
                 raise BtlangError(f"{directory}: its store holds generations but there is no checkpoint to "
                                   "resume from; move the run away to redo it (nothing was changed)")
             clear_unbegun(directory)
-        store = RunStore.create(directory, config.to_dict())
+        settings = config.to_dict() if named is None else dict(config.to_dict(), fitness=named)
+        store = RunStore.create(directory, settings)
         try:
-            evo = Evolution.new(config, out_dir=directory, store=store)
+            evo = Evolution.new(config, default_evaluator(config, fitness), out_dir=directory, store=store)
         except BaseException:
             store.close("failed")
             raise
     else:
         store = RunStore.open(directory)
         try:
-            evo = Evolution.resume(directory, store=store)
+            same_fitness(store.config.get("fitness"), fitness, directory, "continue")
+            evaluate = default_evaluator(EAConfig.from_dict(store.config), fitness)
+            evo = Evolution.resume(directory, evaluate, store=store)
         except BaseException:
             store.close(None)
             raise
-    return finish_run(evo, store, directory, fresh=fresh, progress=progress, should_stop=should_stop)
+    return finish_run(evo, store, directory, fresh=fresh, progress=progress, should_stop=should_stop,
+                      fitness=fitness, named=named)

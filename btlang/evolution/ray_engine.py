@@ -99,26 +99,28 @@ def _task() -> Any:
     # max_calls=1: the worker process ends with its run, normally, so that Taichi writes what it
     # compiled to the offline cache, for the next run's worker (a worker Ray stops loses it)
     @ray.remote(num_cpus=1, max_retries=RETRIES, retry_exceptions=False, max_calls=1)
-    def run_task(config: dict, directory: str, fresh: int) -> str:
+    def run_task(config: dict, directory: str, fresh: int, fitness: Any = None) -> str:
         from btlang.evolution.config import EAConfig
         from btlang.evolution.experiment import run_one
 
-        return run_one(EAConfig.from_dict(config), Path(directory), fresh)
+        return run_one(EAConfig.from_dict(config), Path(directory), fresh, fitness=fitness)
 
     return run_task.options(runtime_env={"env_vars": WORKER_ENV})
 
 
 def run_all(plan: Plan, out: Path, runs: list[int], address: str | None,
-            tick: Callable[[], None] = lambda: None) -> dict[int, str]:
-    """Run ``runs`` (numbers 1..plan.runs) of the experiment in ``out`` on Ray; ``tick()`` is
-    called about every second while they run. Ctrl-C cancels them (their checkpoints stay)."""
+            tick: Callable[[], None] = lambda: None,
+            fitness: Callable[[Any], object] | None = None) -> dict[int, str]:
+    """Run ``runs`` (numbers 1..plan.runs) of the experiment in ``out`` on Ray, each evolving for
+    ``fitness`` (None: the paper's; it travels to the workers as Ray pickles functions); ``tick()``
+    is called about every second while they run. Ctrl-C cancels them (their checkpoints stay)."""
     import ray
 
     connect(address)
     try:
         task = _task()
         pending = {task.remote(plan.run_config(k).to_dict(), str(run_directory(out, k).resolve()),
-                               plan.fresh): k for k in runs}
+                               plan.fresh, fitness): k for k in runs}
         done: dict[int, str] = {}
         try:
             while pending:
@@ -152,11 +154,11 @@ def _actor_class() -> Any:
 
     @ray.remote(num_cpus=1, max_restarts=RETRIES, max_task_retries=RETRIES)
     class IslandEvaluator:
-        def __init__(self, config: dict, max_sims: int) -> None:
+        def __init__(self, config: dict, max_sims: int, fitness: Any = None) -> None:
             from btlang.evolution.config import EAConfig
             from btlang.evolution.evaluator import SimulatorEvaluator
 
-            self.evaluate = SimulatorEvaluator(EAConfig.from_dict(config), max_sims)
+            self.evaluate = SimulatorEvaluator(EAConfig.from_dict(config), max_sims, fitness=fitness)
 
         def __call__(self, trees: list, scenarios: Any) -> Any:
             return self.evaluate(trees, scenarios)
@@ -178,7 +180,8 @@ class RayEvaluator:
     the same computation as in one process: the simulator's randomness is keyed by (seed,
     scenario, robot, tick), not by the batch a simulation runs in."""
 
-    def __init__(self, config: EAConfig, address: str | None, actors: int | None = None) -> None:
+    def __init__(self, config: EAConfig, address: str | None, actors: int | None = None,
+                 fitness: Callable[[Any], object] | None = None) -> None:
         import ray
 
         cpus = connect(address)
@@ -194,7 +197,10 @@ class RayEvaluator:
         self.groups = [list(g) for g in np.array_split(np.arange(config.islands), n)]
         per_island = config.pop * config.evaluations
         actor = _actor_class()
-        self.actors = [actor.remote(config.to_dict(), max(1, len(g) * per_island)) for g in self.groups]
+        # a fitness of the caller's own travels to the actors as Ray pickles functions (cloudpickle:
+        # by value when defined in a script or notebook, by reference to an importable module)
+        self.actors = [actor.remote(config.to_dict(), max(1, len(g) * per_island), fitness)
+                       for g in self.groups]
         self.simulations = 0
         self.seconds = 0.0
 

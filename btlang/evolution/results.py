@@ -76,7 +76,8 @@ def finish_run(evo: Evolution, store: RunStore, out: Path, *, fresh: int,
 
     status = "failed"
     try:
-        evo.run(progress=progress, should_stop=should_stop)
+        pace = float(evo.network["pace"]) if evo.network else 0.0
+        evo.run(progress=progress, should_stop=should_stop, pace=pace)
         status = "finished" if evo.done else "interrupted"
     except KeyboardInterrupt:
         status = "interrupted"

@@ -1,4 +1,5 @@
-"""Where commands write: never over their own input or a run's history, always atomically.
+"""Where commands and the API write: never over their own input or a run's history, always
+atomically.
 
 ``guard_output`` refuses (bad usage, exit 2) an output path that is one of the command's
 inputs, an SQLite database (a run store), or an existing file of a run folder (its store,
@@ -50,3 +51,27 @@ def write_text_atomic(path: str, text: str) -> None:
         atomic_write(path, text)
     except OSError as e:
         raise BtlangError(f"{path}: cannot write: {e.strerror}") from None
+
+
+def check_writable(output: str) -> None:
+    """A one-line error, before any work, when ``output`` cannot be written."""
+    out = Path(output)
+    folder = out.parent if str(out.parent) else Path(".")
+    if out.is_dir():
+        raise BtlangError(f"{output}: cannot write: it is a folder")
+    if not folder.is_dir():
+        raise BtlangError(f"{output}: cannot write: no folder {folder}")
+    if not os.access(folder, os.W_OK | os.X_OK) or (out.exists() and not os.access(out, os.W_OK)):
+        raise BtlangError(f"{output}: cannot write: permission denied")
+
+
+def guard_page(output: str, run: Path, inputs: Iterable[str | None], reads: str) -> None:
+    """``guard_output`` and ``check_writable`` for a page about the run in ``run``, and never into
+    the run's ``analysis/`` or ``logs/`` folder, which ``reads`` (the page's builder) reads."""
+    guard_output(output, inputs)
+    target = Path(os.path.abspath(output)).parent
+    for inside in (run / "analysis", run / "logs"):
+        if target == Path(os.path.abspath(inside)):
+            raise UsageError(f"{output}: is in the run's {inside.name}/ folder, which {reads} reads; "
+                             "refusing to write there")
+    check_writable(output)
