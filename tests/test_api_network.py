@@ -79,8 +79,9 @@ def test_evolve_and_an_island_in_another_process_exchange_migrants_and_resume_re
             assert time.monotonic() < end, "the peer recorded no generation"
             time.sleep(0.1)
         network = btlang.Network(f"tcp://127.0.0.1:{here}", peers=(f"127.0.0.1:{there}",), pace=0.2)
-        with pytest.warns(UserWarning, match=r"the link on tcp://127\.0\.0\.1:\d+ is open"):
+        with pytest.warns(UserWarning, match=r"the link on tcp://127\.0\.0\.1:\d+ is open") as warned:
             run = btlang.evolve(CONFIG, tmp_path / "ev", fresh=0, network=network)
+        assert [w.filename for w in warned] == [__file__]  # the warning points at the caller
         assert run.status == "finished" and run.generations == 6
         state = json.loads((tmp_path / "ev" / "checkpoint.json").read_text())
         assert state["network"] == network.settings() == {

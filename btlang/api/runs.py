@@ -291,7 +291,7 @@ def _warn(message: str) -> None:
     """A warning the API gives (an open network link), as Python warnings are given."""
     import warnings
 
-    warnings.warn(message, stacklevel=4)
+    warnings.warn(message, stacklevel=6)  # the caller of evolve, island or resume
 
 
 def _run_to_end(evo: Evolution, store: RunStore, out: Path, progress: Callable[[Generation], object] | None,
