@@ -6,6 +6,7 @@ from __future__ import annotations
 import shutil
 import sqlite3
 import time
+from pathlib import Path
 
 import pytest
 
@@ -20,6 +21,27 @@ def test_seeds_out_of_range_are_bad_usage(tmp_path, capsys):
         with pytest.raises(SystemExit) as usage:
             main(argv)
         assert usage.value.code == 2 and "a seed must be in 0..4294967295" in capsys.readouterr().err
+
+
+def test_simulating_commands_refuse_seeds_and_swarm_sizes_out_of_range_as_bad_usage(capsys):
+    tree = str(Path(__file__).resolve().parents[1] / "examples" / "806768.bt")
+    seed = "a seed must be in 0..4294967295, got"
+    robots = "argument --robots: expected at most 16 robots, got"
+    for argv, message in [
+            (["sim", tree, "--seed", "-5"], f"argument --seed: {seed} -5"),
+            (["sim", tree, "--seed", str(2**32)], f"argument --seed: {seed} {2**32}"),
+            (["coverage", tree, "--seed", "-1"], f"argument --seed: {seed} -1"),
+            (["coverage", tree, "--robots", "17"], f"{robots} 17"),
+            (["coverage", tree, "--robots", "0"], "argument --robots: expected at least 1, got 0"),
+            (["equiv", tree, tree, "--robots", "17"], f"{robots} 17"),
+            (["equiv", tree, tree, "--seeds", "0"], "argument --seeds: expected at least 1, got 0"),
+            (["equiv", tree, tree, "--first-seed", "-1"], f"argument --first-seed: {seed} -1")]:
+        with pytest.raises(SystemExit) as usage:
+            main(argv)
+        err = capsys.readouterr().err
+        assert usage.value.code == 2 and message in err, (argv, err)
+    assert main(["equiv", tree, tree, "--first-seed", str(2**32 - 1), "--seeds", "2"]) == 2
+    assert capsys.readouterr().err == "btc equiv: error: seeds 4294967295..4294967296 pass 2**32-1\n"
 
 
 def test_a_huge_som_grid_is_bad_usage(tmp_path, capsys):

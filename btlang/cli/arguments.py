@@ -30,6 +30,16 @@ def seed(text: str) -> int:
     return v
 
 
+def swarm_size(text: str) -> int:
+    """A number of robots: a whole number in 1..MAX_ROBOTS (argparse type)."""
+    from runtime.config import MAX_ROBOTS
+
+    v = positive_int(text)
+    if v > MAX_ROBOTS:
+        raise argparse.ArgumentTypeError(f"expected at most {MAX_ROBOTS} robots, got {v}")
+    return v
+
+
 def positive_float(text: str) -> float:
     try:
         v = float(text)

@@ -12,7 +12,7 @@ import argparse
 
 from btlang.analysis.coverage import DEFAULT_SIMS, report, tick_counts
 from btlang.ast import with_prefix
-from btlang.cli.arguments import duration
+from btlang.cli.arguments import duration, seed, swarm_size
 from btlang.cli.cmd_reduce import read_tree
 from btlang.errors import UsageError
 
@@ -21,9 +21,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", metavar="FILE", help="a .bt file")
     p.add_argument("--sims", type=int, default=DEFAULT_SIMS, metavar="K",
                    help=f"number of simulations (default {DEFAULT_SIMS})")
-    p.add_argument("--robots", type=int, default=9, metavar="N", help="swarm size (default 9)")
+    p.add_argument("--robots", type=swarm_size, default=9, metavar="N", help="swarm size (default 9)")
     p.add_argument("--seconds", type=duration, default=60.0, metavar="T", help="seconds per run (default 60)")
-    p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    p.add_argument("--seed", type=seed, default=0, help="seed (default 0)")
     p.add_argument("--evolved", action="store_true", help="FILE holds only the evolved part")
     p.add_argument("--model", metavar="FILE",
                    help="a JSON model file overriding robot, arena, controller and physics numbers")

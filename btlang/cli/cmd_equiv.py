@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 
 from btlang.ast import with_prefix
-from btlang.cli.arguments import duration
+from btlang.cli.arguments import duration, positive_int, seed, swarm_size
 from btlang.cli.cmd_reduce import read_tree
 from btlang.errors import UsageError
 from btlang.reducer import equiv
@@ -22,13 +22,13 @@ from btlang.reducer import equiv
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("files", metavar="FILE", nargs="+", help="two .bt files (or more with --group)")
     p.add_argument("--group", action="store_true", help="sort the files into functionally identical groups")
-    p.add_argument("--robots", type=int, default=equiv.DEFAULT_ROBOTS, metavar="N",
+    p.add_argument("--robots", type=swarm_size, default=equiv.DEFAULT_ROBOTS, metavar="N",
                    help=f"swarm size (default {equiv.DEFAULT_ROBOTS})")
     p.add_argument("--seconds", type=duration, default=equiv.DEFAULT_SECONDS, metavar="T",
                    help=f"simulated seconds per run (default {equiv.DEFAULT_SECONDS:g})")
-    p.add_argument("--seeds", type=int, default=equiv.DEFAULT_SEEDS, metavar="K",
+    p.add_argument("--seeds", type=positive_int, default=equiv.DEFAULT_SEEDS, metavar="K",
                    help=f"number of seeds (default {equiv.DEFAULT_SEEDS})")
-    p.add_argument("--first-seed", type=int, default=0, metavar="S", help="seeds are S..S+K-1 (default 0)")
+    p.add_argument("--first-seed", type=seed, default=0, metavar="S", help="seeds are S..S+K-1 (default 0)")
     p.add_argument("--profile", default="fast", help="physics profile (default fast)")
     p.add_argument("--backend", default="bytecode", help="simulator backend (default bytecode)")
     p.add_argument("--status", action="store_true", help="also compare the root status of every robot")
@@ -48,8 +48,8 @@ def _logger(args: argparse.Namespace) -> equiv.Logger:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.seeds < 1 or args.robots < 1 or args.seconds <= 0:
-        raise UsageError("--seeds and --robots must be at least 1 and --seconds positive")
+    if args.first_seed + args.seeds > 2**32:
+        raise UsageError(f"seeds {args.first_seed}..{args.first_seed + args.seeds - 1} pass 2**32-1")
     if not args.group and len(args.files) != 2:
         raise UsageError(f"expected two files A B (or --group FILE...), found {len(args.files)}")
     trees = [read_tree(f) for f in args.files]

@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from btlang.cli.arguments import duration, positive_int
+from btlang.cli.arguments import duration, positive_int, seed
 from btlang.errors import BtlangError, UsageError
 from btlang.parser import parse_file
 from btlang.stats import mean_ci95
@@ -45,7 +45,7 @@ def add_simulation_arguments(parser: argparse.ArgumentParser) -> None:
         default=d.seconds,
         help=f"simulated time per run (default {d.seconds:g})",
     )
-    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument("--seed", type=seed, default=0, help="random seed (default 0)")
     parser.add_argument(
         "--profile",
         choices=sorted(PROFILES),
