@@ -188,6 +188,7 @@ def test_group_controllers_reads_a_real_swarm_run(real_swarm_run, tmp_path, caps
     ("nothing", [], {}),
     ("runs/islands", [], {}),
     ("runs/empty", [], {}),
+    ("runs/islands", [], {}),
     ("runs/b-damaged", [], {}),
     ("gone", [], {}),
     ("runs/hand", ["--seeds", "1", "--robots", "17"], {"seeds": 1, "robots": 17}),
@@ -219,3 +220,24 @@ def test_group_controllers_refuses_bad_arguments_before_reading_the_run(root, se
     assert str(e.value) == message
     with pytest.raises(btlang.UsageError, match=r"^run must be a Run or its directory, got int$"):
         btlang.group_controllers(3)
+
+
+def test_a_folder_of_island_stores_has_no_segments_to_group_and_says_so(root, capsys):
+    where = root / "runs" / "islands"
+    assert error_of(capsys, "group", where) == (
+        f"{where}: holds the stores of islands (btc island), which run no real swarm: "
+        "there are no segments to group")
+
+
+def test_runs_list_shows_control_characters_of_folder_names_and_store_texts_escaped(tmp_path, capsys):
+    odd = tmp_path / "run\x1b[31mred\r"
+    store = RunStore.create(odd, {"seed": 4})
+    store.set_status("done\x1b]0;owned\x07")
+    store.close(None)
+    code, out, err = btc(capsys, "runs", "list", tmp_path)
+    assert (code, err) == (0, "") and "\x1b" not in out and "\r" not in out and "\x07" not in out
+    row = out.splitlines()[1]
+    assert row.split()[:2] == [f"{tmp_path}/run\\x1b[31mred\\x0d", "done\\x1b]0;owned\\x07"]
+    assert btlang.find_runs(tmp_path).runs[0].status == "done\x1b]0;owned\x07"  # the API keeps the text
+    code, out, err = btc(capsys, "runs", "list", odd / "gone\x1b")
+    assert code == 1 and "\x1b" not in err

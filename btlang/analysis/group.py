@@ -67,6 +67,9 @@ def read_segment(run: str, segment: int | None = None) -> SegmentControllers:
     if not Path(run).exists():
         raise BtlangError(f"{run}: no such file or directory")
     if not is_run(run):
+        if any(Path(run).glob("island-*/run.sqlite")):
+            raise BtlangError(f"{run}: holds the stores of islands (btc island), which run no real swarm: "
+                              "there are no segments to group")
         raise BtlangError(f"{run}: not a run directory (no run.sqlite in it)")
     store = RunStore.open(run)
     try:

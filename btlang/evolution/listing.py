@@ -14,7 +14,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from btlang.errors import BtlangError
+from btlang.errors import BtlangError, shown
 from btlang.evolution.store import RunStore, StoreError, find_runs
 
 DEFAULT_FOLDER = "runs"
@@ -43,11 +43,12 @@ class RunEntry:
         return self.problem is not None
 
     def cells(self) -> list[str]:
-        """The entry's row as ``btc runs list`` prints it."""
+        """The entry's row as ``btc runs list`` prints it (control characters of a folder's name or
+        a store's text shown escaped, ``btlang.errors.shown``)."""
         if self.damaged:
-            return [str(self.directory), DAMAGED, "", "", "", "", ""]
-        return [str(self.directory), str(self.status), str(self.started), str(self.islands),
-                fmt(self.last_generation), fmt(self.best), str(self.individuals)]
+            return [shown(str(self.directory)), DAMAGED, "", "", "", "", ""]
+        return [shown(str(self.directory)), shown(str(self.status)), shown(str(self.started)),
+                str(self.islands), fmt(self.last_generation), fmt(self.best), str(self.individuals)]
 
 
 def fmt(x: object, digits: int = 4) -> str:
@@ -107,4 +108,4 @@ def table(entries: Sequence[RunEntry]) -> str:
 
 def nothing_found(folders: Sequence[str | os.PathLike[str]]) -> str:
     """What ``btc runs list`` says when no run is under ``folders``."""
-    return f"no runs under {', '.join(str(os.fspath(f)) for f in folders)}"
+    return shown(f"no runs under {', '.join(str(os.fspath(f)) for f in folders)}")
