@@ -140,6 +140,19 @@ def test_network_settings_are_checked_and_bad_combinations_are_refused_before_an
             (lambda: btlang.island(CONFIG, out, network, index=-1), "index must be")]:
         with pytest.raises(usage, match=message):
             call()
+    with pytest.raises(btlang.BtlangError, match="cannot reach the Ray cluster at 127.0.0.1:1"):
+        btlang.evolve(CONFIG, out, engine="ray", address="127.0.0.1:1")
     assert not out.exists()
     with pytest.raises(btlang.BtlangError, match="no run store here"):
         btlang.resume(out, network=network)
+
+
+def test_a_start_that_never_began_starts_again_in_place_and_a_begun_run_is_refused(tmp_path, monkeypatch):
+    monkeypatch.setattr(evolution_run, "default_evaluator", cheap)
+    out = tmp_path / "run"
+    RunStore.create(out, CONFIG.to_dict()).close("failed")  # as a start killed while compiling leaves it
+    run = btlang.evolve(CONFIG.with_overrides(generations=2), out, fresh=0)
+    assert run.status == "finished" and run.generations == 2
+    with pytest.raises(btlang.BtlangError, match="already holds a run"):
+        btlang.evolve(CONFIG, out, fresh=0)
+    assert btlang.open_run(out).generations == 2

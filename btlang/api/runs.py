@@ -283,6 +283,7 @@ def _engine(engine: object, address: object, actors: object, network: object, is
         raise UsageError("engine='ray' runs a run's islands together; network links runs over ZeroMQ")
     if actors is not None:
         check.whole("actors", actors, low=1, high=islands)
+    check.reachable_engine(engine, address)  # an unreachable cluster, before anything is written
     return ray_settings(address if isinstance(address, str) else None,
                         actors if isinstance(actors, int) else None, islands)
 

@@ -62,9 +62,12 @@ def start(config: EAConfig, out: Path, *, fitness: Fitness | None = None, named:
           warn: Callable[[str], None] = lambda message: None) -> tuple[Evolution, RunStore]:
     """A new run of ``config`` in ``out`` (a BtlangError if it holds one), its store recording the
     settings with ``extra``, the ``engine``, the ``network`` and the fitness's name ``named``."""
+    from btlang.evolution.experiment import clear_unbegun, never_began
     from btlang.evolution.run import CHECKPOINT, Evolution
     from btlang.evolution.store import DB_NAME, RunStore
 
+    if (out / DB_NAME).exists() and never_began(out):
+        clear_unbegun(out)  # a start that failed or was killed before its first checkpoint: again in place
     if (out / CHECKPOINT).exists() or (out / DB_NAME).exists():
         raise BtlangError(f"{out}: already holds a run (open it with btlang.open_run, continue it with "
                           f"btlang.resume, or evolve into another directory)")
