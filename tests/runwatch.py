@@ -61,3 +61,8 @@ def ray_processes() -> set[int]:
 def wait_until_ray_is_gone(before: set[int], timeout_s: float = 30) -> None:
     """Wait until no Ray process started since ``before`` (a ``ray_processes()`` snapshot) is left."""
     wait_for(lambda: not (ray_processes() - before), timeout_s, "the local Ray to stop")
+
+
+def cached_kernels(cache: Path) -> list[Path]:
+    """The kernels in the Taichi offline cache under ``cache`` (a ``BTLANG_CACHE`` folder)."""
+    return sorted((cache / "ticache").glob("*.tic")) if (cache / "ticache").exists() else []

@@ -29,7 +29,9 @@ pytestmark = [pytest.mark.usefixtures("ray_alone"), pytest.mark.xdist_group("ray
 TREE = Path(__file__).resolve().parent.parent / "examples" / "806768.bt"
 
 
-def test_perturbation_chunks_on_ray_and_here_give_the_same_fitness(monkeypatch):
+def test_perturbation_chunks_on_ray_and_here_give_the_same_fitness(monkeypatch, tmp_path):
+    from runwatch import cached_kernels
+
     tree = parse_file(str(TREE)).root
     world = SimConfig(robots=2, seconds=2.0)
     starts = perturb.draw_starts(world, 150, np.random.default_rng(4), (0.2, 0.2, 1.5))
@@ -40,10 +42,14 @@ def test_perturbation_chunks_on_ray_and_here_give_the_same_fitness(monkeypatch):
     assert seen == [64, 64, 22]
     assert np.array_equal(chunked, whole)
     before = ray_processes()
+    monkeypatch.setenv("BTLANG_CACHE", str(tmp_path))  # the Taichi cache of this Ray's workers
     on_ray = perturb.simulate_starts(tree, world, starts, seed=9, engine="ray")
     assert np.array_equal(on_ray, whole)
     assert len(set(whole.tolist())) > 50  # the starts differ, and so do many fitnesses
     wait_until_ray_is_gone(before)
+    # Ray stops its workers, and a stopped Taichi process writes nothing to its offline cache: the
+    # workers saved their simulator as the session closed, so the next study's workers load it
+    assert cached_kernels(tmp_path), "the workers saved nothing to the offline cache"
 
 
 def test_btc_scale_on_ray_prints_and_writes_what_the_local_study_does(tmp_path, capsys, monkeypatch):
@@ -111,3 +117,4 @@ def test_sigterm_stops_a_tuning_on_ray_and_ray_with_it(tmp_path, capsys, monkeyp
     assert time.monotonic() - t0 < 45
     assert sorted(p.name for p in tmp_path.iterdir()) == ["started"]
     assert signal.getsignal(signal.SIGTERM) is handler  # as it was before
+

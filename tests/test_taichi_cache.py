@@ -9,6 +9,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from runwatch import cached_kernels
+
 ROOT = Path(__file__).resolve().parent.parent
 
 COMPILE_THEN_DIE = """
@@ -35,8 +37,6 @@ os.kill(os.getpid(), signal.SIGKILL)
 """
 
 
-def cached_kernels(cache: Path) -> list[Path]:
-    return sorted((cache / "ticache").glob("*.tic")) if (cache / "ticache").exists() else []
 
 
 def killed_after_compiling(cache: Path, how: str) -> str:

@@ -76,7 +76,7 @@ def simulate_starts(tree: Node, config: SimConfig, starts: Starts, seed: int,
                     address: str | None = None) -> np.ndarray:
     """f_raw of ``tree`` (a full tree, prefix included) from every start, frisbee at (0, 0), in
     chunks of ``BATCH`` simulations (scenario ids lo..hi-1): here, or with ``engine="ray"`` each
-    chunk a Ray task (``btlang.evolution.ray_engine.map_chunks``), the same numbers either way."""
+    chunk on a Ray worker (``btlang.evolution.ray_engine.map_chunks``), the same numbers either way."""
     n = len(starts.poses)
     chunks = [(tree, config, starts.poses[lo:min(lo + BATCH, n)], lo, seed, min(n, BATCH))
               for lo in range(0, n, BATCH)]

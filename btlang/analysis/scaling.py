@@ -9,7 +9,7 @@ n = 7, a plateau near f = 0.3 beyond.
 Every size runs in one compiled simulator, built for the largest swarm the limits allow with the
 swarm size a run-time value (``runtime.api.simulate``'s ``robot_slots``): one compile for the whole
 study (and every later one), and the same results as a simulator built for each size. On Ray
-(``engine="ray"``) each size's runs are split into chunks of scenario ids, one Ray task each; a
+(``engine="ray"``) each size's runs are split into chunks of scenario ids, one Ray call each; a
 simulation's randomness is keyed by (seed, scenario id, robot, tick), not by its batch, so the
 chunks put back in order are the local study's f_raw, and its rows.
 """
@@ -26,7 +26,7 @@ from btlang.ast import Node
 from btlang.stats import mean_ci95
 from runtime.config import MAX_ROBOTS, SimConfig
 
-RAY_CHUNK = 256  # simulations per Ray task (btc scale --engine ray)
+RAY_CHUNK = 256  # simulations per chunk on Ray (btc scale --engine ray)
 
 
 def parse_sizes(text: str) -> list[int]:
@@ -54,7 +54,7 @@ def scale(tree: Node, sizes: list[int], runs: int, seed: int, world: SimConfig,
           address: str | None = None) -> list[dict[str, float | int | bool | None]]:
     """One row per size: n, mean, std, ci95, the linear reference n·f(1) (when size 1 is measured)
     and whether the mean is above it (superlinear; the intervals say how sure that is). With
-    ``engine="ray"`` each size's runs go in chunks of scenario ids as Ray tasks (a local Ray, or
+    ``engine="ray"`` each size's runs go in chunks of scenario ids to Ray workers (a local Ray, or
     the cluster at ``address``): the same rows. ``advance(1)`` as each size is done."""
     return rows_of(sizes, simulate_sizes(tree, sizes, runs, seed, world, advance, engine, address))
 
@@ -133,7 +133,7 @@ def _here(tree: Node, sizes: list[int], runs: int, seed: int, world: SimConfig,
 def _on_ray(tree: Node, sizes: list[int], runs: int, seed: int, world: SimConfig,
             advance: Callable[[int], None], address: str | None) -> list[np.ndarray]:
     """f_raw of every size's runs, each size's scenario ids 0..runs-1 in chunks of ``RAY_CHUNK``,
-    every chunk a Ray task (``btlang.evolution.ray_engine.map_chunks``), put back in order."""
+    every chunk on a Ray worker (``btlang.evolution.ray_engine.map_chunks``), put back in order."""
     from btlang.evolution.ray_engine import map_chunks
 
     slots = min(runs, RAY_CHUNK)

@@ -279,14 +279,14 @@ class SwarmObjective:
         return total
 
 
-RAY_TASKS_PER_CPU = 2  # Ray tasks per CPU of the cluster for each batch (a generation, the comparison)
+RAY_TASKS_PER_CPU = 2  # chunks per CPU of the cluster for each batch (a generation, the comparison)
 
 
 class Fitness:
     """f_raw [len(trees), runs] of ``trees`` in swarms of ``robots`` on scenarios first..first+runs-1
     under ``seed`` in ``world``, in simulators of ``slots`` simulations and ``max_trees`` trees
     (one per swarm size): here (``session`` None), or split into chunks of trees and of scenario
-    ranges, each a Ray task of ``session`` (a ``btlang.evolution.ray_engine.RaySession``), put back
+    ranges, each run by a worker of ``session`` (a ``btlang.evolution.ray_engine.RaySession``), put back
     in order. The same numbers either way: a simulation's randomness is keyed by (seed, scenario
     id, robot, tick), not by the batch it runs in."""
 

@@ -243,46 +243,89 @@ class RayEvaluator:
 
 class RaySession:
     """A connected Ray (``ray_session``) that runs a study's chunks, as often as the study needs
-    (``btc tune``: once per CMA-ES generation), each function registered with Ray once."""
+    (``btc tune``: once per CMA-ES generation), on a pool of worker actors (one CPU each, at most
+    one per CPU of the cluster, made as the chunks need them). An actor keeps what it compiled for
+    the whole session, and saves it to Taichi's offline cache when the session closes, so later
+    sessions load their simulators rather than compile them in every worker again (Ray stops
+    its workers, and a stopped Taichi process writes nothing to the cache)."""
 
     def __init__(self, cpus: int) -> None:
         self.cpus = cpus  # the cluster's CPUs when it was joined
-        self._tasks: dict[Callable[..., Any], Any] = {}
+        self._workers: list[Any] = []
+
+    def _pool(self, wanted: int) -> list[Any]:
+        """The worker actors, more of them made up to ``wanted`` (at most one per CPU)."""
+        worker = _chunk_worker_class()
+        while len(self._workers) < min(wanted, self.cpus):
+            self._workers.append(worker.remote())
+        return list(self._workers)
 
     def map(self, function: Callable[..., Any], chunks: list[tuple],
             done: Callable[[int], None] = lambda i: None) -> list[Any]:
-        """``[function(*chunk) for chunk in chunks]``, every call a Ray task of one CPU, in order;
-        ``done(i)`` as chunk i comes back. Whatever stops it (a failed chunk, Ctrl-C, SIGTERM)
-        cancels the chunks still pending."""
+        """``[function(*chunk) for chunk in chunks]``, each call on a free worker, in order;
+        ``done(i)`` as chunk i comes back. ``function`` goes to the workers by reference (a
+        module-level function). Whatever stops it (a failed chunk, Ctrl-C, SIGTERM) stops the
+        workers, with the chunks in progress."""
         import ray
 
-        task = self._task(function)
-        refs = [task.remote(*chunk) for chunk in chunks]
-        index = {ref: i for i, ref in enumerate(refs)}
-        out: list[Any] = [None] * len(refs)
-        pending = list(refs)
+        free = self._pool(len(chunks))
+        waiting = list(enumerate(chunks))
+        running: dict[Any, tuple[int, Any]] = {}
+        out: list[Any] = [None] * len(chunks)
         try:
-            while pending:
-                ready, pending = ray.wait(pending, num_returns=1, timeout=POLL_S)
+            while waiting or running:
+                while waiting and free:
+                    i, chunk = waiting.pop(0)
+                    worker = free.pop()
+                    running[worker.run.remote(function, chunk)] = (i, worker)
+                ready, _ = ray.wait(list(running), num_returns=1, timeout=POLL_S)
                 for ref in ready:
+                    i, worker = running.pop(ref)
                     try:
-                        out[index[ref]] = ray.get(ref)
+                        out[i] = ray.get(ref)
                     except ray.exceptions.RayError as e:
                         raise BtlangError(f"a chunk failed on Ray: {_last_line(e)}") from None
-                    done(index[ref])
+                    free.append(worker)
+                    done(i)
         except BaseException:
-            for ref in pending:
-                ray.cancel(ref, force=True)
+            self._stop()
             raise
         return out
 
-    def _task(self, function: Callable[..., Any]) -> Any:
+    def close(self) -> None:
+        """Each worker saves what it compiled (waiting at most ``SAVE_S``), then stops."""
         import ray
 
-        if function not in self._tasks:
-            task = ray.remote(num_cpus=1, max_retries=RETRIES)(function)
-            self._tasks[function] = task.options(runtime_env={"env_vars": WORKER_ENV})
-        return self._tasks[function]
+        if self._workers:
+            saving = [w.save_compiled.remote() for w in self._workers]
+            ray.wait(saving, num_returns=len(saving), timeout=SAVE_S)
+        self._stop()
+
+    def _stop(self) -> None:
+        import ray
+
+        for w in self._workers:
+            ray.kill(w)
+        self._workers = []
+
+
+def _chunk_worker_class() -> Any:
+    """The actor that runs a study's chunks (``RaySession``): a function call each, in a process
+    that keeps its compiled simulators between calls. Ray restarts a dead worker and retries its
+    call (``RETRIES``): a chunk's result depends only on its arguments."""
+    import ray
+
+    @ray.remote(num_cpus=1, max_restarts=RETRIES, max_task_retries=RETRIES)
+    class ChunkWorker:
+        def run(self, function: Callable[..., Any], chunk: tuple) -> Any:
+            return function(*chunk)
+
+        def save_compiled(self) -> None:
+            from runtime.taichi_env import save_cache
+
+            save_cache()
+
+    return ChunkWorker.options(runtime_env={"env_vars": WORKER_ENV})  # type: ignore[attr-defined]
 
 
 @contextmanager
@@ -293,7 +336,9 @@ def ray_session(address: str | None) -> Iterator[RaySession]:
 
     before = signal.getsignal(signal.SIGTERM)
     try:
-        yield RaySession(connect(address))
+        session = RaySession(connect(address))
+        yield session
+        session.close()  # not when the block failed: its workers were stopped with it
     finally:
         ray.shutdown()  # nothing to do when connect failed
         if before is not None:
@@ -303,8 +348,8 @@ def ray_session(address: str | None) -> Iterator[RaySession]:
 
 def map_chunks(function: Callable[..., Any], chunks: list[tuple], address: str | None,
                done: Callable[[int], None] = lambda i: None) -> list[Any]:
-    """``[function(*chunk) for chunk in chunks]`` with every call a Ray task of one CPU (a local
-    Ray, or the cluster at ``address``, joined for this call: ``RaySession.map``), in order;
+    """``[function(*chunk) for chunk in chunks]`` with every call on a Ray worker of one CPU (a
+    local Ray, or the cluster at ``address``, joined for this call: ``RaySession.map``), in order;
     ``done(i)`` as chunk i comes back. ``function`` must be a module-level function (Ray sends it
     by reference) whose result depends only on its arguments, so that the study's result is the
     local one whatever ran where."""
