@@ -151,3 +151,39 @@ def test_a_key_too_large_for_a_float_is_reported_and_tokenize_names_input():
     with pytest.raises(ParseError) as err:
         tokenize("\n Abc")
     assert str(err.value) == "<input>:2:2: error: names are lowercase: found 'Abc'"
+
+
+@pytest.mark.parametrize(("source", "message"), [
+    # a ':' that no keyword name follows, and a keyword or a name that runs into a bad character
+    ("(prob 0.5 : 3)", "1:11: error: expected a keyword name after ':'"),
+    ("(prob 0.5 :key# 3)", "1:11: error: malformed token ':key#'"),
+    ("(seq bfront# success)", "1:6: error: malformed token 'bfront#'"),
+])
+def test_a_colon_alone_and_malformed_keywords_and_names(source, message):
+    assert error_of(source) == f"f.bt:{message}"
+
+
+def test_the_tokens_of_a_line_end_with_an_empty_end_of_file_token():
+    from btlang.parser.tokenizer import Token, tokenize
+
+    assert tokenize("(prob 0.5 :key 3) ; c\n") == [
+        Token("(", "(", 0), Token("name", "prob", 1), Token("number", "0.5", 6), Token("keyword", ":key", 10),
+        Token("number", "3", 15), Token(")", ")", 16), Token("end of file", "", 22),
+    ]
+
+
+@pytest.mark.parametrize(("source", "line"), [
+    ("(seq bfront\r\n  frob)", 2),
+    ("(seq bfront\r  frob)", 2),
+    ("; a comment\r(seq bfront\r\n  frob)\r\n", 3),  # a lone CR ends a comment
+])
+def test_crlf_and_lone_cr_line_ends_count_as_one_line_end(source, line):
+    assert error_of(source) == f"f.bt:{line}:3: error: unknown node or define 'frob'"
+
+
+def test_parse_program_without_a_file_name_names_input():
+    from btlang.parser import parse_program
+
+    with pytest.raises(ParseError) as err:
+        parse_program("(seq bfront success)\n)")
+    assert str(err.value) == "<input>:2:1: error: unexpected ')' with no matching '('"
