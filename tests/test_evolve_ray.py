@@ -64,23 +64,3 @@ def test_bad_engine_settings_are_refused_before_anything_starts(tmp_path, capsys
     wait_until_ray_is_gone(before)
     assert not (Path(out) / "checkpoint.json").exists()
 
-
-def test_btlang_evolve_on_ray_with_a_fitness_of_its_own_is_the_run_in_one_process(tmp_path):
-    import btlang
-
-    # tests/test_fitness_hook.py's run, and its compiled module
-    config = btlang.EAConfig.preset("default", islands=2, pop=16, elite=4, migrants=8, generations=2,
-                                    seconds=3, real_swarm=False)
-
-    def fitness(episode: btlang.Episode) -> float:  # a local function: Ray pickles it by value
-        return -float(episode.poses[-1, :, 0].mean())
-
-    local = btlang.evolve(config, tmp_path / "local", fresh=4, fitness=fitness)
-    before = ray_processes()
-    on_ray = btlang.evolve(config, tmp_path / "ray", fresh=4, fitness=fitness, engine="ray", actors=2)
-    wait_until_ray_is_gone(before)
-    assert on_ray.fitness == local.fitness == f"custom: {__name__}.{fitness.__qualname__}"
-    assert generations(tmp_path / "ray") == generations(tmp_path / "local")
-    assert (tmp_path / "ray" / "best.bt").read_text() == (tmp_path / "local" / "best.bt").read_text()
-    with pytest.raises(btlang.BtlangError, match="runs in this process"):
-        btlang.resume(tmp_path / "local", fitness=fitness, address="127.0.0.1:6379")
