@@ -358,15 +358,6 @@ def _check_callbacks(progress: object, fitness: object) -> None:
                          f"got {type(fitness).__name__}")
 
 
-def _same_fitness(store: RunStore, fitness: Callable[[Episode], float] | None, out: Path,
-                  doing: str) -> str | None:
-    """The store's name of the run's own fitness function (None: the paper's), when ``fitness`` is
-    that function again (or None for a run of the paper's fitness); else a BtlangError."""
-    from btlang.evolution.episode import same_fitness
-
-    return same_fitness(store.config.get("fitness"), fitness, out, doing)
-
-
 def evaluate_fresh(run: Run | str | os.PathLike[str], *, n: int = 256, start: str = "random",
                    fitness: Callable[[Episode], float] | None = None) -> tuple[FreshResult, ...]:
     """Evaluate a run's candidates afresh now (``btc runs best DIR --fresh N --start S``): every
@@ -377,6 +368,7 @@ def evaluate_fresh(run: Run | str | os.PathLike[str], *, n: int = 256, start: st
     ``fitness`` (as for ``resume``). Raises ``BtlangError`` for a directory without a run store or
     such a mismatch, ``UsageError`` for bad arguments."""
     from btlang.evolution.config import STARTS
+    from btlang.evolution.episode import same_fitness
     from btlang.evolution.fresh import fresh_evaluate, ranked
     from btlang.evolution.store import RunStore
 
@@ -388,7 +380,7 @@ def evaluate_fresh(run: Run | str | os.PathLike[str], *, n: int = 256, start: st
     _check_callbacks(None, fitness)
     store = RunStore.open(out)
     try:
-        _same_fitness(store, fitness, out, "be evaluated afresh")
+        same_fitness(store.config.get("fitness"), fitness, out, "be evaluated afresh")
         return tuple(ranked(fresh_evaluate(store, n=n, start=start, fitness=fitness)))
     finally:
         store.close(None)  # the run's status stays as it is

@@ -42,10 +42,9 @@ def evaluator(config: EAConfig, engine: dict | None, fitness: Fitness | None) ->
         from btlang.evolution.run import default_evaluator
 
         return default_evaluator(config, fitness)
-    from btlang.evolution.ray_engine import RayEvaluator, check_address
+    from btlang.evolution.ray_engine import RayEvaluator
 
-    if engine.get("address"):
-        check_address(str(engine["address"]))
+    # RayEvaluator's connect() checks that a cluster answers at the address
     return RayEvaluator(config, engine.get("address"), engine.get("actors"), fitness)
 
 
