@@ -35,14 +35,24 @@ def pytest_xdist_auto_num_workers(config) -> int:
     return max(1, min(MAX_WORKERS, len(os.sched_getaffinity(0))))
 
 
-@pytest.hookimpl(tryfirst=True)
-def pytest_collection_modifyitems(items) -> None:
+@pytest.hookimpl(wrapper=True)
+def pytest_collection_modifyitems(items) -> Iterator[None]:
     """``--dist loadgroup`` (pyproject.toml): a test's group is its file, so a file's tests (and
     its module fixtures) stay in one process, unless the test names its group: every test that
-    starts a local Ray is in group ``ray``, which runs in one process, one test after another."""
+    starts a local Ray is in group ``ray``, which runs in one process, one test after another.
+
+    pytest-xdist 3.8 tells its scheduler a test's group by writing ``test@group`` into
+    ``item._nodeid``, which pytest 9 no longer reads (a node's id is ``item._id``), so without the
+    copy below every test was scheduled on its own: module fixtures were built in both processes
+    and the Ray tests ran in both, each waiting on the other's lock."""
     for item in items:
         if item.get_closest_marker("xdist_group") is None:
             item.add_marker(pytest.mark.xdist_group(item.path.stem))
+    yield  # xdist's own hook runs here
+    for item in items:
+        grouped = item.__dict__.get("_nodeid")
+        if isinstance(grouped, str) and grouped != item.nodeid:
+            item._id = type(item._id).parse(grouped)
 
 
 @pytest.fixture
