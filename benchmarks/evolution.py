@@ -15,7 +15,11 @@ x 256, 9 robots x 60 s, 84 generations, the real swarm on), then measures:
 - **r(elite)**: the Pearson correlation between the recorded EA mean (f_evo: with the size
   derating and the no-motion penalty, as the EA ranks) and the fresh mean (f_raw over
   ``--elite-runs`` held-out runs each) across the final elites of all islands (each island's
-  ``elite`` best by the EA's lower bound, as the fresh step's candidates).
+  ``elite`` best by the EA's lower bound, as the fresh step's candidates). The fresh runs start
+  as the EA's evaluations did (its ``--start``: ``mixed`` for the default EA, ``random`` for the
+  paper's), so both figures measure the same task; ``r_random`` beside it is the correlation with
+  fresh runs from random starts. The elite's fresh means differ by less than 0.01 (s.d.), so the
+  fresh side needs hundreds of runs per tree before its own noise stops hiding that spread.
 
 Prints a table (markdown) and writes ``benchmarks/results/evolution.json``; every run
 directory stays under ``--work`` for ``btc runs show``. The README's main job, for example,
@@ -46,7 +50,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from btlang.evolution.config import EAConfig  # noqa: E402
-from btlang.evolution.fresh import candidates, evaluate_candidates  # noqa: E402
+from btlang.evolution.fresh import candidates, evaluate_candidates, simulator_simulate  # noqa: E402
 from btlang.evolution.run import write_atomic  # noqa: E402
 from btlang.evolution.store import RunStore  # noqa: E402
 from btlang.parser import parse_file  # noqa: E402
@@ -82,17 +86,28 @@ def measure(tree, start: str, args) -> dict:
 
 
 def elite_correlation(store, config: EAConfig, n: int) -> dict:
-    """Recorded EA mean vs fresh mean over the final elites (scenarios above the fresh step's)."""
+    """Recorded EA mean vs fresh mean over the final elites (scenarios above the fresh step's),
+    the fresh runs from the EA's own start distribution (``r``) and from random starts (``r_random``)."""
     elites = [c for c in candidates(store, config)
               if c.source.startswith("elite") and c.ea_fitness is not None]
-    fresh = evaluate_candidates(elites, config, n, first=100_000)
-    ea = np.array([r.ea_fitness for r in fresh])
-    fr = np.array([r.mean for r in fresh])
-    varied = len(fresh) > 2 and ea.std() > 0 and fr.std() > 0
-    r = float(stats.pearsonr(ea, fr).statistic) if varied else float("nan")
-    top = int(np.argmax(ea)) if len(fresh) else 0
-    return {"r": r, "trees": len(fresh), "n": n, "best_fresh": float(fr.max()) if len(fr) else float("nan"),
-            "top_recorded_fresh": float(fr[top]) if len(fr) else float("nan")}
+    ea = np.array([c.ea_fitness for c in elites])
+    out: dict = {"trees": len(elites), "n": n, "start": config.start}
+    for key, start in (("r", config.start), ("r_random", "random")):
+        if key == "r_random" and start == config.start:
+            out[key] = out["r"]
+            continue
+        fresh = evaluate_candidates(elites, config, n, first=100_000,
+                                    simulate=simulator_simulate(config, start))
+        fr = np.array([r.mean for r in fresh])
+        varied = len(fresh) > 2 and ea.std() > 0 and fr.std() > 0
+        out[key] = float(stats.pearsonr(ea, fr).statistic) if varied else float("nan")
+        out[f"{key}_spearman"] = float(stats.spearmanr(ea, fr).statistic) if varied else float("nan")
+        out[f"fresh_sd_{start}"] = float(fr.std()) if len(fr) else float("nan")
+        if key == "r":
+            top = int(np.argmax(ea)) if len(fr) else 0
+            out["best_fresh"] = float(fr.max()) if len(fr) else float("nan")
+            out["top_recorded_fresh"] = float(fr[top]) if len(fr) else float("nan")
+    return out
 
 
 def one_run(ea: str, seed: int, args, work: Path) -> dict:
@@ -112,7 +127,8 @@ def one_run(ea: str, seed: int, args, work: Path) -> dict:
            "segments": segments, "elite": corr}
     print(f"  {ea} seed {seed}: {row['wall_min']:.1f} min, EA fitness {ea_fitness:+.3f}, fresh random "
           f"{row['fresh_random']['mean']:+.4f}, left {row['fresh_left']['mean']:+.4f}, "
-          f"r(elite) {corr.get('r', float('nan')):.2f}", flush=True)
+          f"r(elite) {corr.get('r', float('nan')):.2f} ({corr.get('start')} starts), "
+          f"{corr.get('r_random', float('nan')):.2f} (random)", flush=True)
     return row
 
 
@@ -122,12 +138,14 @@ def fmt(m: dict) -> str:
 
 def table(rows: list[dict], baseline: dict) -> str:
     segs = max((len(r["segments"]) for r in rows), default=0)
-    head = ["EA", "seed", "wall min", "EA fitness", "fresh random", "fresh left", "r(elite)"]
+    head = ["EA", "seed", "wall min", "EA fitness", "fresh random", "fresh left", "r(elite)",
+            "r(elite), random starts"]
     head += [f"real {k + 1}" for k in range(segs)]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         cells = [r["ea"], str(r["seed"]), f"{r['wall_min']:.1f}", f"{r['ea_fitness']:+.3f}",
-                 fmt(r["fresh_random"]), fmt(r["fresh_left"]), f"{r['elite'].get('r', float('nan')):.2f}"]
+                 fmt(r["fresh_random"]), fmt(r["fresh_left"]), f"{r['elite'].get('r', float('nan')):.2f}",
+                 f"{r['elite'].get('r_random', float('nan')):.2f}"]
         cells += [f"{x:+.3f}" for x in r["segments"]] + [""] * (segs - len(r["segments"]))
         lines.append("| " + " | ".join(cells) + " |")
     for ea in dict.fromkeys(r["ea"] for r in rows):
@@ -136,15 +154,16 @@ def table(rows: list[dict], baseline: dict) -> str:
         cells = [f"**{ea}, mean of {len(mine)}**", "", f"{np.mean([r['wall_min'] for r in mine]):.1f}",
                  f"{np.mean([r['ea_fitness'] for r in mine]):+.3f}", f"{mean['fresh_random']:+.3f}",
                  f"{mean['fresh_left']:+.3f}",
-                 f"{np.nanmean([r['elite'].get('r', np.nan) for r in mine]):.2f}"]
+                 f"{np.nanmean([r['elite'].get('r', np.nan) for r in mine]):.2f}",
+                 f"{np.nanmean([r['elite'].get('r_random', np.nan) for r in mine]):.2f}"]
         cells += [f"{np.mean([r['segments'][k] for r in mine if len(r['segments']) > k]):+.3f}"
                   for k in range(segs)]
         lines.append("| " + " | ".join(cells) + " |")
     if segs:
-        cells = ["paper (Table 2)", "", "", "0.21", "0.27 (806768)", "", ""]
+        cells = ["paper (Table 2)", "", "", "0.21", "0.27 (806768)", "", "", ""]
         cells += [f"{x:+.3f}" for x in PAPER_TABLE2[:segs]] + [""] * (segs - len(PAPER_TABLE2[:segs]))
         lines.append("| " + " | ".join(cells) + " |")
-    lines.append(f"| examples/pusher.bt | | | | {fmt(baseline['random'])} | {fmt(baseline['left'])} | |"
+    lines.append(f"| examples/pusher.bt | | | | {fmt(baseline['random'])} | {fmt(baseline['left'])} | | |"
                  + " |" * segs)
     return "\n".join(lines)
 
@@ -163,7 +182,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-real-swarm", action="store_true")
     p.add_argument("--fresh", type=int, default=256, help="the runs' own fresh step (btc evolve --fresh)")
     p.add_argument("--runs", type=int, default=1000, help="held-out runs per champion and start")
-    p.add_argument("--elite-runs", type=int, default=64, help="held-out runs per final-elite tree (0: skip)")
+    p.add_argument("--elite-runs", type=int, default=512,
+                   help="held-out runs per final-elite tree and start (0: skip)")
     p.add_argument("--work", type=Path, default=None, help="where the runs go (default: a temporary folder)")
     p.add_argument("--reuse", action="store_true", help="measure runs already in --work instead of evolving")
     p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "evolution.json")
@@ -186,7 +206,9 @@ def main(argv: list[str] | None = None) -> int:
     text = table(rows, baseline)
     print()
     print(f"fresh: best.bt over {args.runs} held-out {args.seconds:g} s runs (seed {MEASURE_SEED}), "
-          f"mean ± 95% CI; r(elite) over {args.elite_runs} runs per final-elite tree")
+          f"mean ± 95% CI; r(elite) over {args.elite_runs} runs per final-elite tree, "
+          "from the EA's own starts "
+          "and from random starts")
     print(text)
     result = {"machine": f"{platform.machine()} {os.cpu_count()}-core {platform.system()}",
               "python": sys.version.split()[0], "settings": {k: (str(v) if isinstance(v, Path) else v)

@@ -64,3 +64,43 @@ def test_bad_engine_settings_are_refused_before_anything_starts(tmp_path, capsys
     wait_until_ray_is_gone(before)
     assert not (Path(out) / "checkpoint.json").exists()
 
+
+
+# A script, not this test process: Ray started from a test process stays in it (its signal
+# handlers and threads) for every later test of that process.
+FITNESS_ON_RAY = '''
+import json, sys
+import btlang
+
+config = btlang.EAConfig.preset("default", islands=2, pop=16, elite=4, migrants=8, generations=2,
+                                seconds=3, real_swarm=False)
+
+def fitness(episode):  # defined in __main__: Ray pickles it by value
+    return -float(episode.poses[-1, :, 0].mean())
+
+local = btlang.evolve(config, sys.argv[1] + "/local", fresh=4, fitness=fitness)
+on_ray = btlang.evolve(config, sys.argv[1] + "/ray", fresh=4, fitness=fitness, engine="ray", actors=2)
+try:
+    btlang.resume(sys.argv[1] + "/local", fitness=fitness, address="127.0.0.1:6379")
+    refused = ""
+except btlang.BtlangError as e:
+    refused = str(e)
+print(json.dumps({"local": local.fitness, "ray": on_ray.fitness, "refused": refused}))
+'''
+
+
+def test_btlang_evolve_on_ray_with_a_fitness_of_its_own_is_the_run_in_one_process(tmp_path):
+    import json
+
+    script = tmp_path / "fitness_on_ray.py"
+    script.write_text(FITNESS_ON_RAY, encoding="utf-8")
+    before = ray_processes()
+    done = subprocess.run([sys.executable, str(script), str(tmp_path)], capture_output=True, text=True,
+                          timeout=280)
+    wait_until_ray_is_gone(before)
+    assert done.returncode == 0, done.stderr[-2000:]
+    said = json.loads(done.stdout.strip().splitlines()[-1])
+    assert said["ray"] == said["local"] == "custom: __main__.fitness"
+    assert "runs in this process" in said["refused"]
+    assert generations(tmp_path / "ray") == generations(tmp_path / "local")
+    assert (tmp_path / "ray" / "best.bt").read_text() == (tmp_path / "local" / "best.bt").read_text()
