@@ -76,6 +76,9 @@ class PhysicsProfile:
     latency: int  # control steps by which compass and range-and-bearing lag (0..3)
     camera_latency: int  # control steps by which the camera lags (0..3)
     randomise: bool = False  # domain randomisation: per-scenario friction, floor friction, noise, latency
+    # The most acceleration one robot's drive gives the frisbee (m/s^2); a push needing more stalls the
+    # robot. 0: unlimited (the robot's commanded motion always wins).
+    push_accel: float = 0.0
 
     @property
     def random_ranges(self) -> tuple[tuple[float, float], ...]:
@@ -280,6 +283,7 @@ _FLOAT_RANGES: dict[str, tuple[float, float, bool]] = {
     "contact_friction": (0.0, 5.0, True),
     "robot_friction": (0.0, 5.0, True),
     "mass_ratio": (0.0, 1e3, False),
+    "push_accel": (0.0, 1e3, True),
     "wheel_noise": (0.0, 1.0, True),
     "ir_noise": (0.0, 1.0, True),
     "compass_noise": (0.0, 180.0, True),

@@ -94,8 +94,11 @@ def constants(config: SimConfig, max_sims: int, max_trees: int, count_ticks: boo
         "FLOOR_DECEL": phys.frisbee_friction * GRAVITY,
         "SPIN_K": phys.frisbee_inertia,
         "MU_DISC": phys.contact_friction,
+        "PUSH_CAP": phys.push_accel,
         "MU_ROBOT": phys.robot_friction,
-        "DISC_SHARE": phys.mass_ratio / (1.0 + phys.mass_ratio),
+        # a force-limited drive (push_accel > 0) moves the frisbee by its impulses only: an overlap
+        # left over is the robot's to give back
+        "DISC_SHARE": 0.0 if phys.push_accel > 0 else phys.mass_ratio / (1.0 + phys.mass_ratio),
         "CAMERA_RANGE": rob.camera_range,
         "CAMERA_OFFSET": rob.camera_offset,
         "WHEEL_NOISE": phys.wheel_noise,

@@ -172,3 +172,41 @@ def test_the_camera_has_a_range_limit():
     sim = make(robots=1, sims=1, camera_range=0.5)
     assert blue_bits(sim, [[0.45, 0.0, math.pi]], [0.0, 0.0]) == 7  # 28 degrees wide: all thirds
     assert blue_bits(sim, [[0.55, 0.0, math.pi]], [0.0, 0.0]) == 0
+
+
+def push_speed(push_accel, offsets, seconds=4.0):
+    """The frisbee's mean speed over the last second of a head-on push toward -x by robots at these
+    y offsets (each 2 mm short of touching), and the deepest robot-frisbee overlap seen."""
+    sim = make(dataclasses.replace(QUIET, push_accel=push_accel), robots=len(offsets), sims=1)
+    poses = [[[math.sqrt((R + DISC + 0.002) ** 2 - b * b), b, math.pi] for b in offsets]]
+    start(sim, poses, [[0.0, 0.0]])
+    deepest = 0.0
+    steps = int(round(seconds * 10))
+    for k in range(steps):
+        if k == steps - 10:
+            x0 = float(sim.mod.disc.to_numpy()[0, 0])
+        sim.run(1)
+        d = sim.mod.disc.to_numpy()[0]
+        for p in sim.mod.pose.to_numpy()[0, : len(offsets)]:
+            deepest = max(deepest, R + DISC - math.hypot(d[0] - p[0], d[1] - p[1]))
+    return (x0 - float(sim.mod.disc.to_numpy()[0, 0])) / 1.0, deepest
+
+
+def test_a_force_limited_drive_pushes_at_the_speed_where_its_force_meets_floor_friction():
+    # a drive force falling linearly from push_accel (per frisbee mass) at rest to nothing at the
+    # top speed V meets Coulomb floor friction mu g where V (1 - v / V) push_accel = mu g
+    mu_g = QUIET.frisbee_friction * G
+    for a in (1.5 * mu_g, 3.0 * mu_g):
+        speed, deepest = push_speed(a, [0.0])
+        assert speed == pytest.approx(V * (1 - mu_g / a), rel=0.05)
+        assert deepest < 0.002  # a stalled robot is held back, not pushed through the frisbee
+    # two robots side by side: twice the force at every speed, so faster than one
+    one_robot, _ = push_speed(1.5 * mu_g, [0.0])
+    two_robots, _ = push_speed(1.5 * mu_g, [-0.04, 0.04])
+    assert two_robots > 1.5 * one_robot
+
+
+def test_a_drive_weaker_than_floor_friction_cannot_move_the_frisbee():
+    speed, deepest = push_speed(0.8 * QUIET.frisbee_friction * G, [0.0], seconds=2.0)
+    assert abs(speed) < 0.002 * V  # what the sub-step's finite impulse passes leave of "at rest"
+    assert deepest < 0.002

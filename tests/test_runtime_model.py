@@ -57,6 +57,7 @@ def test_example_model_loads_and_comments_are_ignored():
     ('{"physics": {"frisbee_inertia": 0}}', "physics.frisbee_inertia: must be in (0, 1], got 0"),
     ('{"physics": {"frisbee_friction": 7}}', "physics.frisbee_friction: must be in (0, 5], got 7"),
     ('{"physics": {"randomise": 1}}', "physics.randomise: expected true or false, got 1"),
+    ('{"physics": {"push_accel": -2}}', "physics.push_accel: must be in [0, 1000], got -2"),
     ('{"robot": {"camera_offset": 0.05}}', "robot.camera_offset: must be in [0, 0.0375], got 0.05"),
     ('{"robot": {"camera_range": -1}}', "robot.camera_range: must be in (0, 1000], got -1"),
     ('{"robot": {"ir_angles": [1, 2]}}', "robot.ir_angles: expected 8 numbers, got 2"),
