@@ -18,8 +18,9 @@ x 256, 9 robots x 60 s, 84 generations, the real swarm on), then measures:
   ``elite`` best by the EA's lower bound, as the fresh step's candidates). The fresh runs start
   as the EA's evaluations did (its ``--start``: ``mixed`` for the default EA, ``random`` for the
   paper's), so both figures measure the same task; ``r_random`` beside it is the correlation with
-  fresh runs from random starts. The elite's fresh means differ by less than 0.01 (s.d.), so the
-  fresh side needs hundreds of runs per tree before its own noise stops hiding that spread.
+  fresh runs from random starts. The elite's fresh means can differ by as little as 0.01 (s.d.;
+  0.009 to 0.063 over the paper-default seeds of 2026-12-24), so the fresh side needs hundreds of
+  runs per tree before its own noise stops hiding that spread.
 
 Prints a table (markdown) and writes ``benchmarks/results/evolution.json``; every run
 directory stays under ``--work`` for ``btc runs show``. The README's main job, for example,

@@ -130,8 +130,6 @@ near = ti.field(ti.i32, shape=(MAX_SIMS, N_ROBOTS))  # 1: may touch something th
 impulse = ti.Vector.field(2, ti.f32, shape=(MAX_SIMS, N_ROBOTS))  # per frisbee contact: normal, tangential (per mass)
 contact = ti.Vector.field(4, ti.f32, shape=(MAX_SIMS, N_ROBOTS))  # per frisbee contact: normal x, y; robot point velocity x, y
 closing = ti.field(ti.f32, shape=(MAX_SIMS, N_ROBOTS))  # per frisbee contact: the gap's closing speed, max(gap, 0) / dts
-contact_of = ti.field(ti.i32, shape=(MAX_SIMS, N_ROBOTS))  # per frisbee contact: the robot's index
-held = ti.Vector.field(2, ti.f32, shape=(MAX_SIMS, N_ROBOTS))  # per robot: how far a stalled push holds it back this sub-step
 
 # ---- blackboard and controller state --------------------------------------------------------
 tree_of = ti.field(ti.i32, shape=(MAX_SIMS, N_ROBOTS))
@@ -534,8 +532,7 @@ def mark_near(s):
 
 @ti.func
 def integrate_robots(s, dts, sub):
-    """Near robots: one exact sub-step arc (less what a stalled push holds back); the others: their whole
-    step's arc at the first sub-step."""
+    """Near robots: one exact sub-step arc; the others: their whole step's arc at the first sub-step."""
     nr = robot_count(s)
     for i in range(nr):
         p = pose[s, i]
@@ -545,10 +542,6 @@ def integrate_robots(s, dts, sub):
             p[0] += m[0] * h[0] * dts
             p[1] += m[0] * h[1] * dts
             p[2] = wrap(p[2] + m[1] * dts)
-            if ti.static(PUSH_CAP > 0):
-                hb = held[s, i]
-                p[0] += hb[0]
-                p[1] += hb[1]
             midway[s, i] = vec2(m[2] * h[0] - m[3] * h[1], m[3] * h[0] + m[2] * h[1])
         elif sub == 0:
             c = coarse[s, i]
@@ -563,9 +556,10 @@ def push_disc(s, dts):
     """The frisbee's velocity for this sub-step, and its displacement (returned), by sequential impulses (CONTACT_ITERS passes) over its
     floor friction and its robot contacts together.
 
-    Robots are stepper-driven, so their motion is prescribed, except that with PUSH_CAP > 0 a robot's drive
-    gives the frisbee at most PUSH_CAP (m/s^2) of acceleration: a push that needs more stalls, and the robot
-    is held back along the contact normal by what the frisbee did not give way (``held``). Floor: Coulomb friction, at most mu*g*dt of
+    Robots are stepper-driven, so their motion is prescribed, except that with PUSH_CAP > 0 a robot's
+    push gives the frisbee at most PUSH_CAP (1 - u / V_MAX) of acceleration (u: its speed along the
+    normal); a push that needs more stalls (separate_disc then gives the whole overlap back to the
+    robot, DISC_SHARE being 0). Floor: Coulomb friction, at most mu*g*dt of
     speed and mu*g*dt/(k*r) of spin per sub-step (rim contact: torque mu*m*g*r, inertia k*m*r^2). Robot
     contact: inelastic along the normal (speculative: a gap may close within the sub-step), Coulomb
     friction MU_DISC along the tangent, which also spins the frisbee."""
@@ -582,8 +576,6 @@ def push_disc(s, dts):
     touched = False
     mask = 0  # robots within 1 cm of the frisbee: the only possible contacts
     for i in range(nr):
-        if ti.static(PUSH_CAP > 0):
-            held[s, i] = vec2(0.0, 0.0)
         if near[s, i] == 1:
             a = pose[s, i]
             dx = f[0] - a[0]
@@ -613,7 +605,6 @@ def push_disc(s, dts):
                 contact[s, contacts] = ti.Vector([nx, ny, rx, ry], ti.f32)
                 closing[s, contacts] = ti.max(gap, 0.0) / dts
                 impulse[s, contacts] = vec2(0.0, 0.0)
-                contact_of[s, contacts] = i
                 contacts += 1
     for _ in range(passes):
         # a pass that changes no bit of the solver's state leaves every later pass nothing to do:
@@ -642,9 +633,9 @@ def push_disc(s, dts):
             vn = (v[0] - rx) * nx + (v[1] - ry) * ny + closing[s, c]
             jn = ti.max(acc[0] - vn, 0.0)
             if ti.static(PUSH_CAP > 0):
-                # the drive's force limit, falling linearly to nothing at the robot's top speed, solved
-                # together with the frisbee speed it gives, jn = A (1 - (u0 + jn) / V) with u0 the speed
-                # along n without this contact's impulse (iterated instead, A / V > 1 would oscillate)
+                # the drive's force limit, falling linearly to nothing at the top speed, solved together
+                # with the frisbee speed it gives, jn = A (1 - (u0 + jn) / V), u0 the speed along n
+                # without this contact's impulse (iterated instead, A / V > 1 would oscillate)
                 a = PUSH_CAP * dts
                 u0 = v[0] * nx + v[1] * ny - acc[0]
                 jn = ti.min(jn, ti.max(a * (1.0 - u0 / V_MAX) / (1.0 + a / V_MAX), 0.0))
@@ -666,12 +657,6 @@ def push_disc(s, dts):
             break
     disc_vel[s] = v
     disc_spin[s] = w
-    if ti.static(PUSH_CAP > 0):
-        for c in range(contacts):  # a stalled push: the robot goes no further into the frisbee than it gives way
-            g = contact[s, c]
-            vn = (v[0] - g[2]) * g[0] + (v[1] - g[3]) * g[1] + closing[s, c]
-            if vn < 0.0:
-                held[s, contact_of[s, c]] = vec2(g[0] * vn * dts, g[1] * vn * dts)
     # where the frisbee goes this sub-step: pushed, at its new velocity; sliding free, exactly (uniform
     # deceleration along a straight line, stopping within the sub-step if it comes to rest)
     step = v * dts

@@ -65,7 +65,6 @@ def test_bad_engine_settings_are_refused_before_anything_starts(tmp_path, capsys
     assert not (Path(out) / "checkpoint.json").exists()
 
 
-
 # A script, not this test process: Ray started from a test process stays in it (its signal
 # handlers and threads) for every later test of that process.
 FITNESS_ON_RAY = '''
@@ -96,7 +95,7 @@ def test_btlang_evolve_on_ray_with_a_fitness_of_its_own_is_the_run_in_one_proces
     script.write_text(FITNESS_ON_RAY, encoding="utf-8")
     before = ray_processes()
     done = subprocess.run([sys.executable, str(script), str(tmp_path)], capture_output=True, text=True,
-                          timeout=280)
+                          timeout=240)
     wait_until_ray_is_gone(before)
     assert done.returncode == 0, done.stderr[-2000:]
     said = json.loads(done.stdout.strip().splitlines()[-1])

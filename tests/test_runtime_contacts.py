@@ -199,7 +199,7 @@ def test_a_force_limited_drive_pushes_at_the_speed_where_its_force_meets_floor_f
     for a in (1.5 * mu_g, 3.0 * mu_g):
         speed, deepest = push_speed(a, [0.0])
         assert speed == pytest.approx(V * (1 - mu_g / a), rel=0.05)
-        assert deepest < 0.002  # a stalled robot is held back, not pushed through the frisbee
+        assert deepest < 0.002  # a stalled robot takes its overlap back; it does not drive through
     # two robots side by side: twice the force at every speed, so faster than one
     one_robot, _ = push_speed(1.5 * mu_g, [0.0])
     two_robots, _ = push_speed(1.5 * mu_g, [-0.04, 0.04])
