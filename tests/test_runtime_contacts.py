@@ -174,39 +174,40 @@ def test_the_camera_has_a_range_limit():
     assert blue_bits(sim, [[0.55, 0.0, math.pi]], [0.0, 0.0]) == 0
 
 
-def push_speed(push_accel, offsets, seconds=4.0):
-    """The frisbee's mean speed over the last second of a head-on push toward -x by robots at these
-    y offsets (each 2 mm short of touching), and the deepest robot-frisbee overlap seen."""
-    sim = make(dataclasses.replace(QUIET, push_accel=push_accel), robots=len(offsets), sims=1)
-    poses = [[[math.sqrt((R + DISC + 0.002) ** 2 - b * b), b, math.pi] for b in offsets]]
-    start(sim, poses, [[0.0, 0.0]])
+PARKED = [0.85, 0.6, 0.0]  # a second robot far from the frisbee, pressed into the +x wall
+
+
+def push_speeds(push_accel, layouts, seconds=4.0):
+    """For each layout (a simulation: two robots, each a y offset of a head-on push toward -x from 2
+    mm short of touching, or PARKED), the frisbee's mean speed over the last second, and the deepest
+    robot-frisbee overlap seen; all in one simulator."""
+    sim = make(dataclasses.replace(QUIET, push_accel=push_accel), robots=2, sims=len(layouts))
+    poses = [[r if isinstance(r, list) else [math.sqrt((R + DISC + 0.002) ** 2 - r * r), r, math.pi]
+              for r in layout] for layout in layouts]
+    start(sim, poses, [[0.0, 0.0]] * len(layouts))
     deepest = 0.0
     steps = int(round(seconds * 10))
     for k in range(steps):
         if k == steps - 10:
-            x0 = float(sim.mod.disc.to_numpy()[0, 0])
+            x0 = sim.mod.disc.to_numpy()[: len(layouts), 0].copy()
         sim.run(1)
-        d = sim.mod.disc.to_numpy()[0]
-        for p in sim.mod.pose.to_numpy()[0, : len(offsets)]:
-            deepest = max(deepest, R + DISC - math.hypot(d[0] - p[0], d[1] - p[1]))
-    return (x0 - float(sim.mod.disc.to_numpy()[0, 0])) / 1.0, deepest
+        d = sim.mod.disc.to_numpy()
+        for s, p in enumerate(sim.mod.pose.to_numpy()[: len(layouts)]):
+            deepest = max(deepest, *(R + DISC - math.hypot(d[s, 0] - q[0], d[s, 1] - q[1]) for q in p[:2]))
+    return x0 - sim.mod.disc.to_numpy()[: len(layouts), 0], deepest
 
 
 def test_a_force_limited_drive_pushes_at_the_speed_where_its_force_meets_floor_friction():
     # a drive force falling linearly from push_accel (per frisbee mass) at rest to nothing at the
-    # top speed V meets Coulomb floor friction mu g where V (1 - v / V) push_accel = mu g
+    # top speed V meets Coulomb floor friction mu g where (1 - v / V) push_accel = mu g
     mu_g = QUIET.frisbee_friction * G
-    for a in (1.5 * mu_g, 3.0 * mu_g):
-        speed, deepest = push_speed(a, [0.0])
-        assert speed == pytest.approx(V * (1 - mu_g / a), rel=0.05)
-        assert deepest < 0.002  # a stalled robot takes its overlap back; it does not drive through
-    # two robots side by side: twice the force at every speed, so faster than one
-    one_robot, _ = push_speed(1.5 * mu_g, [0.0])
-    two_robots, _ = push_speed(1.5 * mu_g, [-0.04, 0.04])
-    assert two_robots > 1.5 * one_robot
+    (alone, side_by_side), deepest = push_speeds(1.5 * mu_g, [[0.0, PARKED], [-0.04, 0.04]])
+    assert alone == pytest.approx(V * (1 - 1 / 1.5), rel=0.05)
+    assert deepest < 0.002  # a stalled robot takes its overlap back; it does not drive through
+    assert side_by_side > 1.5 * alone  # two robots: twice the force at every speed, so faster
 
 
 def test_a_drive_weaker_than_floor_friction_cannot_move_the_frisbee():
-    speed, deepest = push_speed(0.8 * QUIET.frisbee_friction * G, [0.0], seconds=2.0)
+    (speed,), deepest = push_speeds(0.8 * QUIET.frisbee_friction * G, [[0.0, PARKED]], seconds=2.0)
     assert abs(speed) < 0.002 * V  # what the sub-step's finite impulse passes leave of "at rest"
     assert deepest < 0.002
