@@ -208,8 +208,7 @@ def main(argv: list[str] | None = None) -> int:
     print()
     print(f"fresh: best.bt over {args.runs} held-out {args.seconds:g} s runs (seed {MEASURE_SEED}), "
           f"mean ± 95% CI; r(elite) over {args.elite_runs} runs per final-elite tree, "
-          "from the EA's own starts "
-          "and from random starts")
+          "from the EA's own starts and from random starts")
     print(text)
     result = {"machine": f"{platform.machine()} {os.cpu_count()}-core {platform.system()}",
               "python": sys.version.split()[0], "settings": {k: (str(v) if isinstance(v, Path) else v)

@@ -22,8 +22,8 @@ import os
 import platform
 import sys
 import time
-from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -31,8 +31,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.calibration import CALIBRATION_SEED, load_tree  # noqa: E402
+from btlang.analysis.scaling import scale  # noqa: E402
 from btlang.evolution.run import write_atomic  # noqa: E402
-from runtime import api  # noqa: E402
 from runtime.config import MAX_ROBOTS, SimConfig  # noqa: E402
 
 SIZES = {"806768": (1, 2, 3, 5, 7, 9), "806768_tuned": (1, 9)}
@@ -47,18 +47,16 @@ def random_models(n: int, seed: int) -> list[dict]:
 
 
 def screen(model: dict, runs: int) -> dict:
+    """Each tree's mean f_raw per swarm size (``btlang.analysis.scaling.scale``, one compiled
+    simulator for every size), and 806768's f(n) / (n f(1))."""
     t0 = time.perf_counter()
     world = SimConfig(robots=MAX_ROBOTS, seconds=60).with_model(model or None)
-    f: dict[str, dict[int, float]] = {}
-    for name, sizes in SIZES.items():
-        tree = load_tree(name)
-        f[name] = {}
-        for n in sizes:
-            res = api.simulate(tree, replace(world, robots=n), sims=runs, seed=CALIBRATION_SEED,
-                               robot_slots=MAX_ROBOTS)
-            f[name][n] = float(np.mean(res.f_raw))
-    one = f["806768"][1]
-    ratio = {n: (v / (n * one) if one > 0 else None) for n, v in f["806768"].items() if n > 1}
+    rows: dict[str, list[dict[str, Any]]] = {
+        name: scale(load_tree(name), list(sizes), runs, CALIBRATION_SEED, world)
+        for name, sizes in SIZES.items()}
+    f = {name: {int(r["robots"]): float(r["mean"]) for r in rs} for name, rs in rows.items()}
+    ratio = {int(r["robots"]): (float(r["mean"]) / float(r["linear"]) if r["linear"] else None)
+             for r in rows["806768"] if r["robots"] != 1}
     return {"model": model, "runs": runs, "f": f, "ratio": ratio, "wall_s": time.perf_counter() - t0}
 
 
