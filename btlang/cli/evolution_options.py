@@ -75,12 +75,6 @@ def add_population_options(p: argparse.ArgumentParser, per: str = "") -> None:
     p.add_argument("--rank", choices=RANKINGS,
                    help=f"how an island ranks its population: by mean fitness, or by the 95%% lower bound "
                         f"(one evaluation counts half) (default {d.rank})")
-    p.add_argument("--race-evals", type=int, metavar="M",
-                   help=f"racing: an individual joins the elite only once it has M evaluations; 1: off "
-                        f"(default {d.race_evals})")
-    p.add_argument("--race-slots", type=int, metavar="K",
-                   help=f"racing: the K best newcomers with fewer than M evaluations are kept for another "
-                        f"evaluation instead of a new individual (default {d.race_slots}; scales with --pop)")
     p.add_argument("--seconds", type=duration, help=f"simulated seconds per evaluation (default {d.seconds})")
     p.add_argument("--robots", type=int, help=f"robots per swarm (default {d.robots})")
     p.add_argument("--seed", type=int, help=f"run seed, shared by all islands of a run (default {d.seed})")
@@ -99,7 +93,7 @@ def add_population_options(p: argparse.ArgumentParser, per: str = "") -> None:
 # The options of add_population_options that a resumed run keeps from its checkpoint.
 KEPT_ON_RESUME = ("pop", "elite", "seconds", "robots", "seed", "profile", "backend", "arch", "model", "ea",
                   "evaluations", "crn", "start", "p_replace", "p_crossover", "p_mutant", "fittest_min_evals",
-                  "rank", "race_evals", "race_slots")
+                  "rank")
 
 
 def refuse_changes_on_resume(args: argparse.Namespace, also: tuple[str, ...] = ()) -> None:
@@ -132,12 +126,11 @@ def base_config(args: argparse.Namespace) -> EAConfig:
 def population_overrides(args: argparse.Namespace) -> dict:
     """EAConfig overrides from the shared options; the elite and the migration count
     scale with --pop when they are not given (the paper's 64/256 and 8/256)."""
-    pop, elite, race_slots = args.pop, args.elite, args.race_slots
+    pop, elite = args.pop, args.elite
     migrants = None
     if pop is not None:
-        scaled = scaled_to_pop(pop, elite, race_slots=race_slots, ea=args.ea or "default")
+        scaled = scaled_to_pop(pop, elite)
         elite, migrants = scaled.get("elite", elite), scaled.get("migrants")
-        race_slots = scaled.get("race_slots", race_slots)
     model = None
     if args.model:
         from runtime.config import load_model
@@ -150,7 +143,7 @@ def population_overrides(args: argparse.Namespace) -> dict:
     return dict(
         evaluations=args.evaluations, crn=args.crn, start=args.start, p_replace=args.p_replace,
         p_crossover=args.p_crossover, p_mutant=args.p_mutant, fittest_min_evals=args.fittest_min_evals,
-        rank=args.rank, race_evals=args.race_evals, race_slots=race_slots,
+        rank=args.rank,
         pop=pop, elite=elite, migrants=migrants, generations=args.generations, minutes=args.minutes,
         seconds=args.seconds, robots=args.robots, seed=args.seed, profile=args.profile,
         backend=args.backend, arch=args.arch, model=model,

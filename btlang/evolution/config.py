@@ -101,13 +101,6 @@ class EAConfig:
     # How an island ranks its population (the elite, "the fittest", who migration replaces):
     # "mean" (paper) or "lcb", the tournament's 95% lower bound (one evaluation counts half).
     rank: str = "mean"
-    # Racing: an individual joins the elite only once it has race_evals evaluations (the
-    # ranking puts those before everyone else); until then the race_slots best newcomers are
-    # kept, unchanged, for another evaluation instead of a new individual in their slot, so a
-    # lucky first evaluation is checked before the elite, the parents and "the fittest" lean on
-    # it. 1 and 0: off (the paper's).
-    race_evals: int = 1
-    race_slots: int = 0
     robots: int = 9
     seconds: float = 60.0  # simulated time per evaluation
     profile: str = "fast"
@@ -169,9 +162,6 @@ class EAConfig:
             (self.start in STARTS, f"start must be one of {', '.join(STARTS)}"),
             (self.fittest_min_evals >= 1, "fittest_min_evals must be at least 1"),
             (self.rank in RANKINGS, f"rank must be one of {', '.join(RANKINGS)}"),
-            (1 <= self.race_evals <= 64, "race_evals must be in 1..64"),
-            (0 <= self.race_slots <= self.pop - self.elite,
-             "race_slots must be between 0 and pop - elite (the slots the elite leaves)"),
         ]
         for p in ("p_replace", "p_crossover", "p_mutparam", "p_mutpoint", "p_mutsubtree", "p_mutant"):
             checks.append((0.0 <= getattr(self, p) <= 1.0, f"{p} must be in [0, 1]"))
@@ -261,8 +251,7 @@ class EAConfig:
             raise BtlangError(f"unknown EA {name!r}; choose one of {', '.join(EA_PRESETS)}")
         given = {k: v for k, v in changes.items() if v is not None}
         if "pop" in given:
-            given = {**scaled_to_pop(given["pop"], given.get("elite"), given.get("migrants"),
-                                     given.get("race_slots"), ea=name), **given}
+            given = {**scaled_to_pop(given["pop"], given.get("elite"), given.get("migrants")), **given}
         return cls(ea=name, **EA_PRESETS[name]).with_overrides(**given)
 
     def with_overrides(self, **changes: Any) -> EAConfig:
@@ -270,11 +259,9 @@ class EAConfig:
         return replace(self, **{k: v for k, v in changes.items() if v is not None})
 
 
-def scaled_to_pop(pop: Any, elite: int | None = None, migrants: int | None = None,
-                  race_slots: int | None = None, ea: str = "paper") -> dict[str, Any]:
-    """The elite, migration count and racing slots for a population of ``pop``, each as given or
-    else scaled as the paper's (64 of 256, at least 1; 8 migrants, at most what the elite leaves,
-    at least 1) and the ``ea`` preset's racing slots (of 256, at most what the elite leaves)."""
+def scaled_to_pop(pop: Any, elite: int | None = None, migrants: int | None = None) -> dict[str, Any]:
+    """The elite and migration count for a population of ``pop``, each as given or else scaled as
+    the paper's (64 of 256, at least 1; 8 migrants, at most what the elite leaves, at least 1)."""
     if type(pop) is not int or pop < 1:
         return {}  # the config's own validation names the bad pop
     base = EAConfig()
@@ -282,7 +269,4 @@ def scaled_to_pop(pop: Any, elite: int | None = None, migrants: int | None = Non
         elite = max(1, round(pop * base.elite / base.pop))
     if migrants is None:
         migrants = min(base.migrants, max(1, pop - elite))
-    if race_slots is None:
-        preset_slots = EA_PRESETS.get(ea, {}).get("race_slots", 0)
-        race_slots = min(round(pop * preset_slots / base.pop), max(0, pop - elite))
-    return {"elite": elite, "migrants": migrants, "race_slots": race_slots}
+    return {"elite": elite, "migrants": migrants}

@@ -7,8 +7,7 @@ interval and the start distribution. This module computes it for a run's candida
 
 - **candidates** (``candidates(store, config)``): every island's final elite (the
   ``config.elite`` best of its last recorded population by the EA's 95% lower bound, the
-  ranking ``Evolution.fittest`` uses, with racing those evaluated ``race_evals`` times first),
-  ranked together by that bound, then the champion
+  ranking ``Evolution.fittest`` uses), ranked together by that bound, then the champion
   (``best_id``) of every island at every recorded generation, in generation/island order;
   deduplicated by tree text (the first occurrence keeps its id and EA statistics);
 - **scenarios**: ids ``0..n-1`` under the simulator seed ``fresh_seed(run seed)`` =
@@ -132,9 +131,7 @@ def candidates(store: RunStore, config: EAConfig) -> list[Candidate]:
     elites: list[Candidate] = []
     for island in store.island_ids():
         pop = [r for r in store.population(island) if r["n_evals"]]
-        seasoned = config.race_evals  # racing: individuals with fewer evaluations rank after the rest
-        ranked = sorted(pop, key=lambda r: (r["n_evals"] >= seasoned,
-                                            lower_confidence(r["n_evals"], r["mean"], r["var"]),
+        ranked = sorted(pop, key=lambda r: (lower_confidence(r["n_evals"], r["mean"], r["var"]),
                                             r["mean"] if r["mean"] is not None else -math.inf, -r["id"]),
                         reverse=True)
         for r in ranked[: config.elite]:

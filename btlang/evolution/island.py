@@ -9,9 +9,7 @@ A generation of an island:
    (``hear``: the ``migrant_memory`` most recent per source island);
 3. ``migrate``: the ``migrants`` least fit are replaced by the fittest heard individuals
    not already present (same tree text), which arrive with their statistics;
-4. ``breed``: the ``elite`` fittest pass unchanged (with racing, ``EAConfig.race_evals``, the
-   ``race_slots`` best newcomers not yet evaluated that often pass too, on probation: they
-   join the elite, and may be parents, once seasoned); every other slot keeps its individual
+4. ``breed``: the ``elite`` fittest pass unchanged; every other slot keeps its individual
    unchanged or, with ``p_replace``, gets a new one: with ``p_crossover`` the crossover of
    two elite parents from the modified tournament, else with ``p_mutant`` a subtree mutant
    of one, else a random tree; then parameter, point and subtree mutation. With the paper's
@@ -45,7 +43,7 @@ from btlang.evolution.individual import (
 )
 from btlang.evolution.operators import Operators, gp_operators
 from btlang.evolution.scenarios import scenario_ids
-from btlang.evolution.selection import fittest, on_probation, ranked, tournament
+from btlang.evolution.selection import fittest, ranked, tournament
 from btlang.gp.validate import check_tree
 
 if TYPE_CHECKING:
@@ -141,8 +139,7 @@ class Island:
             for f in row:
                 ind.add_evaluation(float(f))
         self._last_fresh = values
-        self.population = ranked(self.population, self.config.rank, self.config.lcb_z,
-                                 self.config.race_evals)
+        self.population = ranked(self.population, self.config.rank, self.config.lcb_z)
         self._evaluated_best = self.fittest()
 
     # --- 2. broadcast and hear ------------------------------------------------------------
@@ -202,8 +199,7 @@ class Island:
             ind = self._new(parse_tree_text(m.tree_text, "<migrant>"), (int(m.id),), "migrant")
             ind.n_evals, ind.mean, ind.var = int(m.n_evals), float(m.mean), float(m.var)
             arrivals.append(ind)
-        self.population = ranked(keep + arrivals, self.config.rank, self.config.lcb_z,
-                                 self.config.race_evals)
+        self.population = ranked(keep + arrivals, self.config.rank, self.config.lcb_z)
         return chosen
 
     def report(self, migrants_in: list) -> GenerationReport:
@@ -219,13 +215,10 @@ class Island:
         cfg, rng = self.config, self.rng
         old = self.population
         elite = old[: cfg.elite]
-        probation = on_probation(old[cfg.elite:], cfg.race_evals, cfg.race_slots)
-        kept = {id(ind) for ind in probation}
-        others = [ind for ind in old[cfg.elite:] if id(ind) not in kept]
-        new = elite + probation
-        for slot in range(cfg.pop - len(new)):
-            if slot < len(others) and rng.random() >= cfg.p_replace:
-                new.append(others[slot])
+        new = list(elite)
+        for slot in range(len(elite), cfg.pop):
+            if slot < len(old) and rng.random() >= cfg.p_replace:
+                new.append(old[slot])
             else:
                 new.append(self._replacement(elite))
         self._previous_ids = {ind.id for ind in old}

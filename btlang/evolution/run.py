@@ -318,10 +318,9 @@ class Evolution:
     def fittest(self) -> Individual:
         """The overall result: across islands, the individual with the highest 95%
         lower-confidence fitness (so a lucky single evaluation does not win), among those
-        with at least ``fittest_min_evals`` (with racing, at least ``race_evals``) evaluations
-        when any has that many."""
+        with at least ``fittest_min_evals`` evaluations when any has that many."""
         best = overall_fittest([ind for isl in self.islands for ind in isl.population],
-                               max(self.config.fittest_min_evals, self.config.race_evals))
+                               self.config.fittest_min_evals)
         return best if best is not None else self.islands[0].population[0]
 
     @property

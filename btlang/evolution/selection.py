@@ -3,9 +3,6 @@
 Ranking (elitism, "fittest", migration): by mean fitness, highest first; ties go to the
 individual with more evaluations, then to the smaller id, so the order is deterministic
 (``ranked(pop, by="lcb")``: by the tournament's lower bound instead, ``EAConfig.rank``).
-With racing (``seasoned`` m > 1, ``EAConfig.race_evals``) individuals with at least m
-evaluations come first, each group in that order: a newcomer joins the elite only once it
-has been evaluated m times.
 The modified tournament draws ``size`` candidates (with replacement) and keeps the one
 with the highest 95% lower-confidence fitness (half the fitness after one evaluation),
 which puts selection pressure toward consistently fit, low-variance individuals; ties go
@@ -30,24 +27,13 @@ def lcb_rank_key(ind: Individual, z: float = 1.96) -> tuple[float, float, int, i
     return (-ind.lower_confidence(z), -ind.mean, -ind.n_evals, ind.id)
 
 
-def ranked(population: Sequence[Individual], by: str = "mean", z: float = 1.96,
-           seasoned: int = 1) -> list[Individual]:
+def ranked(population: Sequence[Individual], by: str = "mean", z: float = 1.96) -> list[Individual]:
     """A new list, fittest first: by mean fitness (the paper's), or with ``by="lcb"`` by the
     tournament's lower-confidence fitness (a single evaluation counts half), so a lucky
-    newcomer ranks below a steady individual of the same mean. With ``seasoned`` m > 1,
-    individuals with at least m evaluations first (racing)."""
-    key = (lambda ind: lcb_rank_key(ind, z)) if by == "lcb" else rank_key
-    if seasoned > 1:
-        return sorted(population, key=lambda ind: (ind.n_evals < seasoned, key(ind)))
-    return sorted(population, key=key)
-
-
-def on_probation(ranked_rest: Sequence[Individual], seasoned: int, slots: int) -> list[Individual]:
-    """Racing's newcomers kept for another evaluation: the ``slots`` best (``ranked_rest`` is
-    ranked) with fewer than ``seasoned`` evaluations; none when racing is off."""
-    if seasoned <= 1 or slots <= 0:
-        return []
-    return [ind for ind in ranked_rest if ind.n_evals < seasoned][:slots]
+    newcomer ranks below a steady individual of the same mean."""
+    if by == "lcb":
+        return sorted(population, key=lambda ind: lcb_rank_key(ind, z))
+    return sorted(population, key=rank_key)
 
 
 def tournament(rng: np.random.Generator, candidates: Sequence[Individual], size: int = 3,
