@@ -92,7 +92,8 @@ def elite_correlation(store, config: EAConfig, n: int) -> dict:
     elites = [c for c in candidates(store, config)
               if c.source.startswith("elite") and c.ea_fitness is not None]
     ea = np.array([c.ea_fitness for c in elites])
-    out: dict = {"trees": len(elites), "n": n, "start": config.start}
+    out: dict = {"trees": len(elites), "n": n, "start": config.start,
+                 "median_evals": float(np.median([c.ea_n_evals or 0 for c in elites])) if elites else 0.0}
     for key, start in (("r", config.start), ("r_random", "random")):
         if key == "r_random" and start == config.start:
             out[key] = out["r"]

@@ -75,6 +75,9 @@ def add_population_options(p: argparse.ArgumentParser, per: str = "") -> None:
     p.add_argument("--rank", choices=RANKINGS,
                    help=f"how an island ranks its population: by mean fitness, or by the 95%% lower bound "
                         f"(one evaluation counts half) (default {d.rank})")
+    p.add_argument("--final-race", type=int, metavar="N",
+                   help=f"the last N generations breed nothing: each island's elite shares their "
+                        f"simulations, pop/elite evaluations each per generation (default {d.final_race})")
     p.add_argument("--seconds", type=duration, help=f"simulated seconds per evaluation (default {d.seconds})")
     p.add_argument("--robots", type=int, help=f"robots per swarm (default {d.robots})")
     p.add_argument("--seed", type=int, help=f"run seed, shared by all islands of a run (default {d.seed})")
@@ -93,7 +96,7 @@ def add_population_options(p: argparse.ArgumentParser, per: str = "") -> None:
 # The options of add_population_options that a resumed run keeps from its checkpoint.
 KEPT_ON_RESUME = ("pop", "elite", "seconds", "robots", "seed", "profile", "backend", "arch", "model", "ea",
                   "evaluations", "crn", "start", "p_replace", "p_crossover", "p_mutant", "fittest_min_evals",
-                  "rank")
+                  "rank", "final_race")
 
 
 def refuse_changes_on_resume(args: argparse.Namespace, also: tuple[str, ...] = ()) -> None:
@@ -143,7 +146,7 @@ def population_overrides(args: argparse.Namespace) -> dict:
     return dict(
         evaluations=args.evaluations, crn=args.crn, start=args.start, p_replace=args.p_replace,
         p_crossover=args.p_crossover, p_mutant=args.p_mutant, fittest_min_evals=args.fittest_min_evals,
-        rank=args.rank,
+        rank=args.rank, final_race=args.final_race,
         pop=pop, elite=elite, migrants=migrants, generations=args.generations, minutes=args.minutes,
         seconds=args.seconds, robots=args.robots, seed=args.seed, profile=args.profile,
         backend=args.backend, arch=args.arch, model=model,

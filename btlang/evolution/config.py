@@ -101,6 +101,13 @@ class EAConfig:
     # How an island ranks its population (the elite, "the fittest", who migration replaces):
     # "mean" (paper) or "lcb", the tournament's 95% lower bound (one evaluation counts half).
     rank: str = "mean"
+    # The final race: the last final_race generations breed nothing; in each, an island's
+    # elite (its `elite` best by its ranking) shares the generation's pop * evaluations
+    # simulations, about pop / elite each, and the rest of the population waits, unevaluated, for
+    # a place in the elite. The run ends with each elite member measured on many scenarios, so
+    # its recorded fitness, the fittest and the fresh step's candidates rest on more than
+    # luck. 0: off (the paper's: it breeds to the last generation).
+    final_race: int = 0
     robots: int = 9
     seconds: float = 60.0  # simulated time per evaluation
     profile: str = "fast"
@@ -162,6 +169,7 @@ class EAConfig:
             (self.start in STARTS, f"start must be one of {', '.join(STARTS)}"),
             (self.fittest_min_evals >= 1, "fittest_min_evals must be at least 1"),
             (self.rank in RANKINGS, f"rank must be one of {', '.join(RANKINGS)}"),
+            (0 <= self.final_race <= MAX_GENERATIONS, f"final_race must be 0..{MAX_GENERATIONS} generations"),
         ]
         for p in ("p_replace", "p_crossover", "p_mutparam", "p_mutpoint", "p_mutsubtree", "p_mutant"):
             checks.append((0.0 <= getattr(self, p) <= 1.0, f"{p} must be in [0, 1]"))
@@ -172,6 +180,10 @@ class EAConfig:
             from runtime.config import validate_model
 
             object.__setattr__(self, "model", validate_model(self.model, origin="model"))
+
+    def racing(self, generation: int) -> bool:
+        """Whether ``generation`` is one of the final race's (the last ``final_race`` of the run)."""
+        return self.final_race > 0 and generation >= self.total_generations - self.final_race
 
     @property
     def total_generations(self) -> int:

@@ -9,7 +9,9 @@ A generation of an island:
    (``hear``: the ``migrant_memory`` most recent per source island);
 3. ``migrate``: the ``migrants`` least fit are replaced by the fittest heard individuals
    not already present (same tree text), which arrive with their statistics;
-4. ``breed``: the ``elite`` fittest pass unchanged; every other slot keeps its individual
+4. ``breed``: (in the final race, ``EAConfig.final_race``, nothing is bred: the ranked
+   population stays, and the next generation's simulations go to its elite, ``pop / elite``
+   each); the ``elite`` fittest pass unchanged; every other slot keeps its individual
    unchanged or, with ``p_replace``, gets a new one: with ``p_crossover`` the crossover of
    two elite parents from the modified tournament, else with ``p_mutant`` a subtree mutant
    of one, else a random tree; then parameter, point and subtree mutation. With the paper's
@@ -110,18 +112,31 @@ class Island:
         """The fittest of the last evaluation, before migrants arrived (what reports show)."""
         return self._evaluated_best or self.best
 
+    def evaluation_counts(self) -> list[int]:
+        """How often each individual is simulated this generation: ``evaluations`` each, or in a
+        generation of the final race (``EAConfig.final_race``) the generation's ``pop *
+        evaluations`` simulations shared by the first ``elite`` (the first ones one more when they
+        do not divide evenly) and none for the rest."""
+        k, n = self.config.evaluations, len(self.population)
+        if not self.config.racing(self.generation):
+            return [k] * n
+        elite = min(self.config.elite, n)
+        share, extra = divmod(n * k, elite)
+        return [share + (i < extra) for i in range(elite)] + [0] * (n - elite)
+
     def trees(self) -> list[Node]:
-        """The trees to simulate this generation: each individual's ``evaluations`` times in a row."""
-        k = self.config.evaluations
-        return [ind.tree for ind in self.population for _ in range(k)]
+        """The trees to simulate this generation: each individual's ``evaluation_counts()`` in a row."""
+        return [ind.tree for ind, c in zip(self.population, self.evaluation_counts(), strict=True)
+                for _ in range(c)]
 
     def scenario_ids(self) -> np.ndarray:
-        """One scenario id per entry of ``trees()``: slot ``i * evaluations + k``, or with common
-        random numbers (``crn``) slot ``k`` for every individual."""
-        k, n = self.config.evaluations, len(self.population)
+        """One scenario id per entry of ``trees()``: the generation's slots in order, or with common
+        random numbers (``crn``) slots 0, 1, ... for every individual."""
+        counts = self.evaluation_counts()
         if self.config.crn:
-            return np.tile(scenario_ids(self.seed, self.index, self.generation, k), n)
-        return scenario_ids(self.seed, self.index, self.generation, n * k)
+            ids = scenario_ids(self.seed, self.index, self.generation, max(counts, default=0))
+            return np.concatenate([ids[:c] for c in counts]) if counts else ids
+        return scenario_ids(self.seed, self.index, self.generation, sum(counts))
 
     def fittest(self) -> Individual:
         """The island's fittest (``EAConfig.fittest_min_evals``): the first by mean, or the best
@@ -131,13 +146,16 @@ class Island:
     # --- 1. evaluation ------------------------------------------------------------------
     def record_fitness(self, fitness: Sequence[float] | np.ndarray) -> None:
         values = np.asarray(fitness, dtype=np.float64)
-        k = self.config.evaluations
-        if values.shape != (len(self.population) * k,):
+        counts = self.evaluation_counts()
+        if values.shape != (sum(counts),):
             raise ValueError(f"island {self.index}: {values.shape} fitness values for "
-                             f"{len(self.population)} individuals x {k} evaluations")
-        for ind, row in zip(self.population, values.reshape(-1, k), strict=True):
-            for f in row:
+                             f"{len(self.population)} individuals x {self.config.evaluations} evaluations"
+                             + (" (the final race's share)" if self.config.racing(self.generation) else ""))
+        lo = 0
+        for ind, c in zip(self.population, counts, strict=True):
+            for f in values[lo: lo + c]:
                 ind.add_evaluation(float(f))
+            lo += c
         self._last_fresh = values
         self.population = ranked(self.population, self.config.rank, self.config.lcb_z)
         self._evaluated_best = self.fittest()
@@ -214,15 +232,16 @@ class Island:
     def breed(self) -> None:
         cfg, rng = self.config, self.rng
         old = self.population
-        elite = old[: cfg.elite]
-        new = list(elite)
-        for slot in range(len(elite), cfg.pop):
-            if slot < len(old) and rng.random() >= cfg.p_replace:
-                new.append(old[slot])
-            else:
-                new.append(self._replacement(elite))
         self._previous_ids = {ind.id for ind in old}
-        self.population = new
+        if not cfg.racing(self.generation + 1):  # in the final race nothing new is bred
+            elite = old[: cfg.elite]
+            new = list(elite)
+            for slot in range(len(elite), cfg.pop):
+                if slot < len(old) and rng.random() >= cfg.p_replace:
+                    new.append(old[slot])
+                else:
+                    new.append(self._replacement(elite))
+            self.population = new
         self.generation += 1
 
     def _replacement(self, elite: list[Individual]) -> Individual:

@@ -230,7 +230,7 @@ class Evolution:
         fitness = np.asarray(self.evaluate(trees, scenarios), dtype=np.float64)
         lo = 0
         for isl in self.islands:
-            n = len(isl.population) * cfg.evaluations
+            n = sum(isl.evaluation_counts())
             isl.record_fitness(fitness[lo: lo + n])
             lo += n
         for isl, tr in zip(self.islands, self.transports, strict=True):
