@@ -75,9 +75,10 @@ def add_population_options(p: argparse.ArgumentParser, per: str = "") -> None:
     p.add_argument("--rank", choices=RANKINGS,
                    help=f"how an island ranks its population: by mean fitness, or by the 95%% lower bound "
                         f"(one evaluation counts half) (default {d.rank})")
-    p.add_argument("--final-race", type=int, metavar="N",
-                   help=f"the last N generations breed nothing: each island's elite shares their "
-                        f"simulations, pop/elite evaluations each per generation (default {d.final_race})")
+    p.add_argument("--final-race", type=float, metavar="SHARE",
+                   help=f"the last SHARE of the generations (0.1: the last tenth, rounded down) breed "
+                        f"nothing: each island's elite shares their simulations, pop/elite evaluations "
+                        f"each per generation; 0: off (default {d.final_race:g})")
     p.add_argument("--seconds", type=duration, help=f"simulated seconds per evaluation (default {d.seconds})")
     p.add_argument("--robots", type=int, help=f"robots per swarm (default {d.robots})")
     p.add_argument("--seed", type=int, help=f"run seed, shared by all islands of a run (default {d.seed})")

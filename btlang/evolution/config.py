@@ -47,7 +47,12 @@ EA_PRESETS: dict[str, dict] = {
     # the 95% lower bound (one lucky evaluation no longer tops an island): together they raised
     # the README job's fresh champions on five seeds from 0.190 to 0.247 (random starts) and
     # from 0.063 to 0.187 (left starts).
-    "default": {"p_replace": 1.0, "p_mutant": 0.4, "start": "mixed", "rank": "lcb"},
+    # The last tenth of the generations race the elite (final_race): no new individuals, each
+    # elite member evaluated about pop/elite times a generation, so that the run's recorded
+    # fitness predicts the fresh one (paper scale, three seeds: r over the final elite from 0.24
+    # to 0.62, the real swarm's last segment from 0.22 to 0.34; fresh champions 0.385, 0.247
+    # and 0.333 against 0.385, 0.247 and 0.360 without it).
+    "default": {"p_replace": 1.0, "p_mutant": 0.4, "start": "mixed", "rank": "lcb", "final_race": 0.1},
 }
 
 
@@ -101,13 +106,14 @@ class EAConfig:
     # How an island ranks its population (the elite, "the fittest", who migration replaces):
     # "mean" (paper) or "lcb", the tournament's 95% lower bound (one evaluation counts half).
     rank: str = "mean"
-    # The final race: the last final_race generations breed nothing; in each, an island's
-    # elite (its `elite` best by its ranking) shares the generation's pop * evaluations
-    # simulations, about pop / elite each, and the rest of the population waits, unevaluated, for
-    # a place in the elite. The run ends with each elite member measured on many scenarios, so
-    # its recorded fitness, the fittest and the fresh step's candidates rest on more than
-    # luck. 0: off (the paper's: it breeds to the last generation).
-    final_race: int = 0
+    # The final race: the last final_race of the run's generations (a share, rounded down:
+    # 0.1 of 84 is 8) breed nothing; in each, an island's elite (its `elite` best by its
+    # ranking) shares the generation's pop * evaluations simulations, about pop / elite each,
+    # and the rest of the population waits, unevaluated, for a place in the elite. The run ends
+    # with each elite member measured on many scenarios, so its recorded fitness, the fittest
+    # and the fresh step's candidates rest on more than luck. 0: off (the paper's: it breeds to
+    # the last generation).
+    final_race: float = 0.0
     robots: int = 9
     seconds: float = 60.0  # simulated time per evaluation
     profile: str = "fast"
@@ -169,7 +175,7 @@ class EAConfig:
             (self.start in STARTS, f"start must be one of {', '.join(STARTS)}"),
             (self.fittest_min_evals >= 1, "fittest_min_evals must be at least 1"),
             (self.rank in RANKINGS, f"rank must be one of {', '.join(RANKINGS)}"),
-            (0 <= self.final_race <= MAX_GENERATIONS, f"final_race must be 0..{MAX_GENERATIONS} generations"),
+            (0.0 <= self.final_race < 1.0, "final_race must be a share of the generations in [0, 1)"),
         ]
         for p in ("p_replace", "p_crossover", "p_mutparam", "p_mutpoint", "p_mutsubtree", "p_mutant"):
             checks.append((0.0 <= getattr(self, p) <= 1.0, f"{p} must be in [0, 1]"))
@@ -181,9 +187,15 @@ class EAConfig:
 
             object.__setattr__(self, "model", validate_model(self.model, origin="model"))
 
+    @property
+    def race_generations(self) -> int:
+        """How many of the run's last generations race (``final_race`` of them, rounded down)."""
+        return math.floor(self.final_race * self.total_generations + 1e-9)
+
     def racing(self, generation: int) -> bool:
-        """Whether ``generation`` is one of the final race's (the last ``final_race`` of the run)."""
-        return self.final_race > 0 and generation >= self.total_generations - self.final_race
+        """Whether ``generation`` is one of the final race's (the last ``race_generations``)."""
+        n = self.race_generations
+        return n > 0 and generation >= self.total_generations - n
 
     @property
     def total_generations(self) -> int:
