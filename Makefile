@@ -6,7 +6,8 @@ STAMP  := $(VENV)/.installed-stamp
 
 # The README's main job: a short island-model evolution of the frisbee task with the default EA.
 # 6 islands x 128 individuals, 9 robots x 60 s per evaluation, 16 minutes of experiment time
-# (79 generations, 7 real-swarm segments), then the fresh step: about 3 minutes on 2 quiet cores (2.6 once compiled).
+# (79 generations, the last 7 racing the elite; 7 real-swarm segments), then the fresh step: about 3 minutes on
+# 2 quiet cores.
 EVOLVE_ARGS ?= --islands 6 --pop 128 --seed 1 --out runs/quickstart-$$(date +%Y%m%d-%H%M%S)
 
 .PHONY: evolve test lint bench mutate clean

@@ -55,6 +55,21 @@ def test_tiny_run_writes_everything(tmp_path, capsys):
         store.close(None)
 
 
+def test_the_final_race_is_announced_and_races_the_elite(tmp_path, capsys):
+    out = tmp_path / "race"
+    assert evolve(*TINY, "--generations", "4", "--final-race", "0.5", "--no-real-swarm", "--fresh", "0",
+                  "--out", str(out)) == 0
+    lines = [line for line in capsys.readouterr().out.splitlines() if line.startswith("gen ")]
+    assert [("final race (the elite only)" in line) for line in lines] == [False, False, True, True]
+    store = RunStore.open(out)
+    try:  # the elite (pop/4 = 4 of 16) took every simulation of the two race generations, 4 each
+        last = sorted(store.population(0, 3), key=lambda r: -r["n_evals"])
+        assert store.config["final_race"] == 0.5
+        assert sum(r["n_evals"] for r in last) >= 2 * 16 and last[0]["n_evals"] >= 8
+    finally:
+        store.close(None)
+
+
 def test_resume_reproduces_the_uninterrupted_run(tmp_path):
     whole, part = tmp_path / "whole", tmp_path / "part"
     assert evolve(*TINY, "--generations", "4", "--out", str(whole), "--quiet") == 0

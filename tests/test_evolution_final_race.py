@@ -51,7 +51,8 @@ def test_a_race_generation_shares_the_usual_simulations_among_the_elite(pop, dat
     counts = island.evaluation_counts()
     assert sum(counts) == pop * k  # the same simulations per generation (and per island, as Ray splits them)
     assert all(c == 0 for c in counts[elite:])
-    assert max(counts[:elite]) - min(counts[:elite]) <= 1 and counts[:elite] == sorted(counts[:elite], reverse=True)
+    shares = counts[:elite]
+    assert max(shares) - min(shares) <= 1 and shares == sorted(shares, reverse=True)
     scen = island.scenario_ids().tolist()
     if crn:  # every elite member meets the same scenarios, slots 0, 1, ...
         first = scen[: counts[0]]

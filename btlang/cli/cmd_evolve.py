@@ -201,6 +201,8 @@ def _progress_line(evo: Evolution, summary: GenerationSummary) -> str:
     if len(bests) <= 4:
         text += "EA by island " + " ".join(f"{b:+.3f}" for b in bests) + "  "
     text += f"{summary.sims_per_second:6.0f} sims/s  {summary.wall_seconds:5.1f}s"
+    if evo.config.racing(summary.generation):
+        text += "  final race (the elite only)"
     if evo.bridge is not None:
         text += f"  net in {summary.remote_in}"
     if summary.rejected:

@@ -83,7 +83,8 @@ def _progress_line(evo: Evolution, summary: GenerationSummary) -> str:
             f"migrants in {sum(summary.migrants_in)}  net in {summary.remote_in}  "
             f"heard {heard} from {len(island.heard)} islands  "
             f"{summary.sims_per_second:7.0f} sims/s  {summary.wall_seconds:5.1f}s"
-            + (f"  rejected {summary.rejected} migrants" if summary.rejected else ""))
+            + (f"  rejected {summary.rejected} migrants" if summary.rejected else "")
+            + ("  final race (the elite only)" if evo.config.racing(summary.generation) else ""))
 
 
 def _checkpointed_island(state: object) -> int | None:

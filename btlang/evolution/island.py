@@ -118,7 +118,7 @@ class Island:
         evaluations`` simulations shared by the first ``elite`` (the first ones one more when they
         do not divide evenly) and none for the rest."""
         k, n = self.config.evaluations, len(self.population)
-        if not self.config.racing(self.generation):
+        if not self.config.racing(self.generation) or n == 0:
             return [k] * n
         elite = min(self.config.elite, n)
         share, extra = divmod(n * k, elite)
