@@ -60,7 +60,8 @@ def test_the_final_race_is_announced_and_races_the_elite(tmp_path, capsys):
     assert evolve(*TINY, "--generations", "4", "--final-race", "0.5", "--no-real-swarm", "--fresh", "0",
                   "--out", str(out)) == 0
     lines = [line for line in capsys.readouterr().out.splitlines() if line.startswith("gen ")]
-    assert [("final race (the elite only)" in line) for line in lines] == [False, False, True, True]
+    assert [("final race (the elite only; population mean: the elite's)" in line) for line in lines] == [
+        False, False, True, True]
     store = RunStore.open(out)
     try:  # the elite (pop/4 = 4 of 16) took every simulation of the two race generations, 4 each
         last = sorted(store.population(0, 3), key=lambda r: -r["n_evals"])

@@ -47,7 +47,8 @@ def test_a_race_generation_shares_the_usual_simulations_among_the_elite(pop, dat
     island = Island(0, cfg)
     island.initialise()
     assert island.evaluation_counts() == [k] * pop  # generations 0 and 1 breed as usual
-    island.generation = 2
+    island.record_fitness(noisy_fitness(island.trees(), island.scenario_ids()))
+    island.generation = 2  # the population as it stands, evaluated, in the race
     counts = island.evaluation_counts()
     assert sum(counts) == pop * k  # the same simulations per generation (and per island, as Ray splits them)
     assert all(c == 0 for c in counts[elite:])
@@ -85,16 +86,48 @@ def test_nothing_is_bred_in_the_race_and_only_the_elite_is_simulated():
 
 
 def test_an_individual_that_falls_out_of_the_elite_makes_room_for_one_waiting():
-    cfg = config(pop=12, elite=3, migrants=0, generations=3, final_race=0.67)
+    """Under pure noise the elite's members regress to the mean while some waiting individuals keep
+    one lucky evaluation: the race moves on to them, each generation racing the elite of its time."""
+    cfg = config(pop=40, elite=8, migrants=0, generations=8, final_race=0.75)
     island = Island(0, cfg)
     island.initialise()
-    generation_of(island)  # generation 0 bred as usual; 1 and 2 race
+    generation_of(island)
+    generation_of(island)  # generations 0 and 1 evaluate everyone; 2..7 race
     raced: set[int] = set()
-    for _ in range(2):
+    for _ in range(6):
+        ranked_ids = [ind.id for ind in island.population]
         simulated, _ = generation_of(island)
+        assert set(simulated) == set(ranked_ids[: cfg.elite])  # the elite of that generation
         raced |= set(simulated)
-    assert len(raced) >= cfg.elite  # at least the elite, more when the ranking changed
-    assert all(ind.n_evals >= 1 for ind in island.population)
+    assert len(raced) > cfg.elite  # someone who waited was raced
+
+
+def test_uneven_shares_and_several_evaluations_are_recorded_per_individual():
+    cfg = config(pop=30, elite=7, migrants=0, generations=3, evaluations=2, final_race=0.34)
+    island = Island(0, cfg)
+    island.initialise()
+    generation_of(island)
+    generation_of(island)
+    before = {ind.id: ind.n_evals for ind in island.population}
+    counts = island.evaluation_counts()
+    assert counts == [9, 9, 9, 9, 8, 8, 8] + [0] * 23  # 60 simulations: 8 each, the first four one more
+    expected = {ind.id: before[ind.id] + c for ind, c in zip(island.population, counts, strict=True)}
+    generation_of(island)
+    assert {ind.id: ind.n_evals for ind in island.population} == expected
+
+
+def test_a_run_resumed_shorter_evaluates_its_newest_individuals_before_racing(tmp_path):
+    cfg = config(islands=2, generations=10, final_race=0.34)  # races 7, 8, 9
+    part = Evolution.new(cfg, noisy_fitness, out_dir=tmp_path)
+    for _ in range(6):  # generation 6's population was bred at 5, nothing evaluated yet
+        part.step()
+    part.checkpoint()
+    assert any(ind.n_evals == 0 for ind in part.islands[0].population)
+    rest = Evolution.resume(tmp_path, noisy_fitness, generations=7)  # now generation 6 is in the race
+    assert not rest.islands[0].racing()
+    rest.run()
+    assert all(ind.n_evals >= 1 for isl in rest.islands for ind in isl.population)
+    assert rest.fittest().n_evals >= 1 and all(isl.fittest().n_evals >= 1 for isl in rest.islands)
 
 
 def test_under_pure_noise_the_race_leaves_an_elite_with_honest_means():
@@ -127,7 +160,8 @@ def test_a_run_stopped_during_the_race_resumes_exactly(tmp_path):
 
 
 @pytest.mark.parametrize("share,generations,racing", [
-    (0.1, 84, 8), (0.1, 79, 7), (0.1, 9, 0), (0.1, 10, 1), (0.5, 7, 3), (0.0, 84, 0), (0.3, 10, 3)])
+    (0.1, 84, 8), (0.1, 79, 7), (0.1, 9, 0), (0.1, 10, 1), (0.5, 7, 3), (0.0, 84, 0), (0.3, 10, 3),
+    (1 - 1e-12, 1000, 999), (0.9, 1, 0)])  # never the first generation
 def test_the_race_is_the_last_share_of_the_generations_rounded_down(share, generations, racing):
     cfg = config(final_race=share, generations=generations)
     assert [g for g in range(generations) if cfg.racing(g)] == list(range(generations - racing, generations))

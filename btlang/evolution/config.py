@@ -189,8 +189,10 @@ class EAConfig:
 
     @property
     def race_generations(self) -> int:
-        """How many of the run's last generations race (``final_race`` of them, rounded down)."""
-        return math.floor(self.final_race * self.total_generations + 1e-9)
+        """How many of the run's last generations race (``final_race`` of them, rounded down; never
+        the first generation, which has nothing evaluated to race)."""
+        total = self.total_generations
+        return min(math.floor(self.final_race * total + 1e-9), max(total - 1, 0))
 
     def racing(self, generation: int) -> bool:
         """Whether ``generation`` is one of the final race's (the last ``race_generations``)."""

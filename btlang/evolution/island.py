@@ -3,7 +3,8 @@
 A generation of an island:
 
 1. every individual of the population gets ``evaluations`` fresh evaluations (one in the
-   paper; ``record_fitness``, scenarios from ``scenario_ids``), and the population is ranked
+   paper; ``record_fitness``, scenarios from ``scenario_ids``; in the final race the elite shares
+   them, ``evaluation_counts``), and the population is ranked
    by mean fitness (or by the lower bound, ``EAConfig.rank``);
 2. the fittest is broadcast (``broadcast``) and what other islands broadcast is heard
    (``hear``: the ``migrant_memory`` most recent per source island);
@@ -118,11 +119,18 @@ class Island:
         evaluations`` simulations shared by the first ``elite`` (the first ones one more when they
         do not divide evenly) and none for the rest."""
         k, n = self.config.evaluations, len(self.population)
-        if not self.config.racing(self.generation) or n == 0:
+        if not self.racing():
             return [k] * n
         elite = min(self.config.elite, n)
         share, extra = divmod(n * k, elite)
         return [share + (i < extra) for i in range(elite)] + [0] * (n - elite)
+
+    def racing(self) -> bool:
+        """Whether this generation races: one of the final race's (``EAConfig.racing``) and every
+        individual evaluated at least once (a run resumed with a shorter length may hold newly bred
+        ones: they are evaluated first, in a generation as usual)."""
+        return (self.config.racing(self.generation) and bool(self.population)
+                and all(ind.n_evals > 0 for ind in self.population))
 
     def trees(self) -> list[Node]:
         """The trees to simulate this generation: each individual's ``evaluation_counts()`` in a row."""
@@ -150,7 +158,7 @@ class Island:
         if values.shape != (sum(counts),):
             raise ValueError(f"island {self.index}: {values.shape} fitness values for "
                              f"{len(self.population)} individuals x {self.config.evaluations} evaluations"
-                             + (" (the final race's share)" if self.config.racing(self.generation) else ""))
+                             + (" (the final race's share)" if self.racing() else ""))
         lo = 0
         for ind, c in zip(self.population, counts, strict=True):
             for f in values[lo: lo + c]:
