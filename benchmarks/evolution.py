@@ -34,9 +34,6 @@ against one other setting of the default EA:
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import platform
 import shlex
 import subprocess
 import sys
@@ -50,9 +47,9 @@ from scipy import stats
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from benchmarks.common import machine, write_result  # noqa: E402
 from btlang.evolution.config import EAConfig  # noqa: E402
 from btlang.evolution.fresh import candidates, evaluate_candidates, simulator_simulate  # noqa: E402
-from btlang.evolution.run import write_atomic  # noqa: E402
 from btlang.evolution.store import RunStore  # noqa: E402
 from btlang.parser import parse_file  # noqa: E402
 from btlang.stats import mean_ci95  # noqa: E402
@@ -211,15 +208,12 @@ def main(argv: list[str] | None = None) -> int:
           f"mean ± 95% CI; r(elite) over {args.elite_runs} runs per final-elite tree, "
           "from the EA's own starts and from random starts")
     print(text)
-    result = {"machine": f"{platform.machine()} {os.cpu_count()}-core {platform.system()}",
-              "python": sys.version.split()[0], "settings": {k: (str(v) if isinstance(v, Path) else v)
-                                                             for k, v in vars(args).items()
-                                                             if k != "variant"},
-              "measure_seed": MEASURE_SEED, "pusher": baseline, "paper": PAPER, "paper_table2": PAPER_TABLE2,
-              "runs": rows, "table": text}
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    write_atomic(args.out, json.dumps(result, indent=1) + "\n")
-    print(f"wrote {args.out}")
+    write_result(args.out, {
+        "machine": machine(), "python": sys.version.split()[0],
+        "settings": {k: (str(v) if isinstance(v, Path) else v)
+                     for k, v in vars(args).items() if k != "variant"},
+        "measure_seed": MEASURE_SEED, "pusher": baseline, "paper": PAPER, "paper_table2": PAPER_TABLE2,
+        "runs": rows, "table": text})
     return 0
 
 

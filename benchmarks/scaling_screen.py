@@ -18,8 +18,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import sys
 import time
 from pathlib import Path
@@ -31,8 +29,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.calibration import CALIBRATION_SEED, load_tree  # noqa: E402
+from benchmarks.common import machine, write_result  # noqa: E402
 from btlang.analysis.scaling import scale  # noqa: E402
-from btlang.evolution.run import write_atomic  # noqa: E402
 from runtime.config import MAX_ROBOTS, SimConfig  # noqa: E402
 
 SIZES = {"806768": (1, 2, 3, 5, 7, 9), "806768_tuned": (1, 9)}
@@ -80,11 +78,8 @@ def main(argv: list[str] | None = None) -> int:
     for model in models:
         rows.append(screen(model, args.runs))
         print(line(rows[-1]), flush=True)
-    result = {"machine": f"{platform.machine()} {os.cpu_count()}-core {platform.system()}",
-              "seed": CALIBRATION_SEED, "argv": sys.argv[1:], "rows": rows}
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    write_atomic(args.out, json.dumps(result, indent=1) + "\n")
-    print(f"wrote {args.out}")
+    write_result(args.out, {"machine": machine(), "seed": CALIBRATION_SEED, "argv": sys.argv[1:],
+                            "rows": rows})
     return 0
 
 
