@@ -40,6 +40,7 @@ from typing import TYPE_CHECKING
 
 from btlang.cli.evolution_options import (
     DEFAULTS,
+    RACE_NOTE,
     add_keys_option,
     add_population_options,
     add_real_swarm_options,
@@ -202,7 +203,7 @@ def _progress_line(evo: Evolution, summary: GenerationSummary) -> str:
         text += "EA by island " + " ".join(f"{b:+.3f}" for b in bests) + "  "
     text += f"{summary.sims_per_second:6.0f} sims/s  {summary.wall_seconds:5.1f}s"
     if evo.config.racing(summary.generation):
-        text += "  final race (the elite only; population mean: the elite's)"
+        text += RACE_NOTE
     if evo.bridge is not None:
         text += f"  net in {summary.remote_in}"
     if summary.rejected:

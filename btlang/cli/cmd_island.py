@@ -25,6 +25,7 @@ import numpy as np
 
 from btlang.ast import Node
 from btlang.cli.evolution_options import (
+    RACE_NOTE,
     add_keys_option,
     add_population_options,
     base_config,
@@ -84,8 +85,7 @@ def _progress_line(evo: Evolution, summary: GenerationSummary) -> str:
             f"heard {heard} from {len(island.heard)} islands  "
             f"{summary.sims_per_second:7.0f} sims/s  {summary.wall_seconds:5.1f}s"
             + (f"  rejected {summary.rejected} migrants" if summary.rejected else "")
-            + ("  final race (the elite only; population mean: the elite's)"
-               if evo.config.racing(summary.generation) else ""))
+            + (RACE_NOTE if evo.config.racing(summary.generation) else ""))
 
 
 def _checkpointed_island(state: object) -> int | None:

@@ -94,6 +94,9 @@ def add_population_options(p: argparse.ArgumentParser, per: str = "") -> None:
                         "noise and latency within documented ranges (kept for --resume)")
 
 
+# What a progress line adds in a generation of the final race (EAConfig.final_race).
+RACE_NOTE = "  final race (the elite only; population mean: the elite's)"
+
 # The options of add_population_options that a resumed run keeps from its checkpoint.
 KEPT_ON_RESUME = ("pop", "elite", "seconds", "robots", "seed", "profile", "backend", "arch", "model", "ea",
                   "evaluations", "crn", "start", "p_replace", "p_crossover", "p_mutant", "fittest_min_evals",
