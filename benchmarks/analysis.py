@@ -30,7 +30,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from btlang.files import atomic_write  # noqa: E402
+from benchmarks.common import machine, write_result  # noqa: E402
 
 BTC = [sys.executable, "-m", "btlang.cli.main"]
 PAPER = {"scale": "superlinear to n = 7, a plateau near f = 0.3 (Figure 4b)",
@@ -67,7 +67,7 @@ def main() -> int:
     }
     if args.only:
         studies = {args.only: studies[args.only]}
-    results: dict = {"machine": f"{platform.machine()} {os.cpu_count()} cores, {platform.platform()}",
+    results: dict = {"machine": machine(), "platform": platform.platform(),
                      "python": platform.python_version(), "cold": args.cold, "studies": {}}
     for name, cmd in studies.items():
         with tempfile.TemporaryDirectory(prefix="btlang-cache-") as cache:
@@ -101,8 +101,7 @@ def main() -> int:
         print("| robots | " + " | ".join(str(r["robots"]) for r in scale["rows"]) + " |")
         print("| mean | " + " | ".join(f"{r['mean']:.3f}" for r in scale["rows"]) + " |")
         print("| n·f(1) | " + " | ".join(f"{r['linear']:.3f}" for r in scale["rows"]) + " |")
-    atomic_write(args.out, json.dumps(results, indent=1) + "\n")
-    print(f"wrote {args.out}")
+    write_result(Path(args.out), results)
     return 0
 
 

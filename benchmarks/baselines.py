@@ -19,14 +19,18 @@ are conservative. Prints a table and writes ``benchmarks/results/baselines.json`
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import resource
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from benchmarks.common import machine, write_result  # noqa: E402
 
 ROBOTS = 9
 DT = 0.1
@@ -274,9 +278,8 @@ def main(argv: list[str] | None = None) -> int:
     for name, n, t, rate in rows:
         print(f"{name:32} {n:6d} {t:9.3f} {rate:14.3e} {rate / base:11.1f}")
     print(f"btlang compile (first launch, apart): {compile_s:.2f} s; peak RSS {peak_rss_mb():.0f} MB")
-    os.makedirs(os.path.dirname(args.out), exist_ok=True)
     result = {
-        "machine": f"{os.cpu_count()} CPUs",
+        "machine": machine(),
         "seconds": args.seconds,
         "rows": [
             {"version": n, "sims": s, "wall_s": t, "robot_steps_per_s": r, "ratio_to_pytrees": r / base}
@@ -285,11 +288,7 @@ def main(argv: list[str] | None = None) -> int:
         "btlang_compile_s": compile_s,
         "peak_rss_mb": peak_rss_mb(),
     }
-    tmp = args.out + ".tmp"
-    with open(tmp, "w") as f:
-        json.dump(result, f, indent=2)
-    os.replace(tmp, args.out)
-    print(f"wrote {args.out}")
+    write_result(Path(args.out), result)
     return 0
 
 

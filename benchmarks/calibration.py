@@ -21,8 +21,6 @@ runs, with a 95% confidence interval of the mean (t distribution).
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import platform
 import sys
 import time
@@ -34,6 +32,7 @@ from scipy import stats
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from benchmarks.common import machine, write_result  # noqa: E402
 from btlang.parser import parse, parse_file  # noqa: E402
 from btlang.stats import mean_ci95  # noqa: E402
 from runtime import api  # noqa: E402
@@ -129,8 +128,7 @@ def main() -> int:
     for r in results.values():
         r.pop("values")
     summary = {
-        "machine": f"{platform.machine()} {os.cpu_count()} cores, "
-        f"{platform.processor() or platform.platform()}",
+        "machine": machine(), "processor": platform.processor() or platform.platform(),
         "python": platform.python_version(), "runs": args.runs, "profile": args.profile,
         "model": model, "seed": CALIBRATION_SEED, "cases": results,
         "welch_tuned_gt_original": {"t": float(welch.statistic), "p": float(welch.pvalue)},
@@ -138,9 +136,7 @@ def main() -> int:
         "convergence": {"doubled_mean": conv["mean"], "delta": delta, "model": conv_model},
         "physics": SimConfig(profile=args.profile).with_model(model).physics.__dict__,
     }
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps(summary, indent=1))
-    print(f"wrote {args.out}")
+    write_result(Path(args.out), summary)
     return 0
 
 

@@ -8,7 +8,7 @@ import os
 import platform
 from pathlib import Path
 
-from btlang.evolution.run import write_atomic
+from btlang.files import atomic_write
 
 
 def machine() -> str:
@@ -19,5 +19,5 @@ def machine() -> str:
 def write_result(out: Path, result: dict) -> None:
     """``result`` as indented JSON at ``out`` (its folder made, the file replaced atomically)."""
     out.parent.mkdir(parents=True, exist_ok=True)
-    write_atomic(out, json.dumps(result, indent=1) + "\n")
+    atomic_write(out, json.dumps(result, indent=1) + "\n")
     print(f"wrote {out}")

@@ -24,10 +24,10 @@ markdown table and writes ``benchmarks/results/fitness_hook.json``.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import statistics
+import sys
 import tempfile
 import time
 from collections.abc import Callable
@@ -35,7 +35,10 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 import btlang
-from btlang.files import atomic_write
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from benchmarks.common import machine, write_result  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results" / "fitness_hook.json"
 
@@ -137,14 +140,12 @@ def main() -> None:
     print()
     print(table(results))
     print(f"\nthe f_evo case evolved the default run, generation for generation: {'yes' if same else 'NO'}")
-    report = {"date": datetime.now(timezone.utc).isoformat(timespec="seconds"), "machine": platform.node(),
-              "cpus": os.cpu_count(), "python": platform.python_version(),
+    report = {"date": datetime.now(timezone.utc).isoformat(timespec="seconds"), "machine": machine(),
+              "node": platform.node(), "cpus": os.cpu_count(), "python": platform.python_version(),
               "settings": {k: v for k, v in vars(args).items() if k not in ("out", "work")},
               "same_run_with_f_evo": same, "cases": results,
               "rows": [{k: v for k, v in r.items() if k != "history"} for r in rows]}
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write(args.out, json.dumps(report, indent=1) + "\n")
-    print(f"wrote {args.out}")
+    write_result(args.out, report)
 
 
 if __name__ == "__main__":

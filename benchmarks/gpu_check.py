@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import platform
 import subprocess
 import sys
@@ -30,11 +29,12 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import simulator as throughput  # noqa: E402  (benchmarks/simulator.py)
 
-from btlang.files import atomic_write  # noqa: E402
+from benchmarks.common import machine, write_result  # noqa: E402
 from runtime.taichi_env import arch_usable  # noqa: E402
 
 PUSHER = str(ROOT / "examples" / "pusher.bt")
@@ -106,15 +106,12 @@ def main() -> int:
         print(f"{r['arch']:8} {r['sims']:6d} {r['compile_s']:9.2f} {r['wall_s']:10.3f} {rate:9.2f}")
     out = args.out or f"benchmarks/results/gpu_check_{args.arch}.json"
     summary = {
-        "machine": f"{platform.machine()} {os.cpu_count()} cores, "
-        f"{platform.processor() or platform.platform()}",
+        "machine": machine(), "processor": platform.processor() or platform.platform(),
         "gpu": gpu_name() if args.arch == "cuda" else "",
         "checks": checks,
         "rows": rows,
     }
-    os.makedirs(os.path.dirname(out) or ".", exist_ok=True)
-    atomic_write(out, json.dumps(summary, indent=2))
-    print(f"wrote {out}")
+    write_result(Path(out), summary)
     return 0 if checks["batch_independent"] and checks["deterministic"] else 1
 
 

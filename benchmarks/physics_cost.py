@@ -24,6 +24,9 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from benchmarks.common import machine, write_result  # noqa: E402
 
 CASES = [  # (name, physics overrides of the default profile)
     ("default (calibrated)", {}),
@@ -93,14 +96,11 @@ def main() -> int:
         each = ", ".join(f"{v / 1e6:.2f}" for v in values)
         print(f"| {label:<40} | {each:>30} | {max(values) / ref:>15.2f} |")
     summary = {
-        "machine": f"{platform.machine()} {os.cpu_count()} cores, "
-        f"{platform.processor() or platform.platform()}",
+        "machine": machine(), "processor": platform.processor() or platform.platform(),
         "python": platform.python_version(), "baseline": str(args.baseline) if args.baseline else None,
         "cases": {name: values for name, values in runs.items()},
     }
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps(summary, indent=1))
-    print(f"wrote {args.out}")
+    write_result(Path(args.out), summary)
     return 0
 
 

@@ -24,8 +24,6 @@ Prints a table and writes ``benchmarks/results/reducer.json``.
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import platform
 import resource
 import sys
@@ -35,11 +33,14 @@ from pathlib import Path
 import numpy as np
 
 from btlang.ast import with_prefix
-from btlang.files import atomic_write
 from btlang.interpreter import Sensors
 from btlang.reducer import reduce_tree
 from btlang.reducer.equiv import compare_trees, tick_difference
 from runtime.api import trajectory_logger
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from benchmarks.common import machine, write_result  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results" / "reducer.json"
 PAPER = {"nodes_before": 134, "nodes_after": 9}
@@ -141,7 +142,7 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     sample = None if args.equiv_sample == "all" else int(args.equiv_sample)
     rng = np.random.default_rng(args.seed)
-    results: dict = {"machine": f"{platform.machine()} {os.cpu_count()} cores, {platform.python_version()}",
+    results: dict = {"machine": machine(), "python": platform.python_version(),
                      "paper": PAPER, "target_ms_134_nodes": TARGET_MS_134, "populations": {}}
     for name, n in (("ramped", args.trees), ("evolved-size", args.sized)):
         if n <= 0:
@@ -154,10 +155,7 @@ def main(argv: list[str] | None = None) -> int:
         results["populations"][name] = m
     results["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print_table(results)
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write(out, json.dumps(results, indent=2) + "\n")
-    print(f"wrote {out}")
+    write_result(Path(args.out), results)
     bad = any(m["interpreter_mismatches"] or m.get("equiv", {}).get("failures")
               for m in results["populations"].values())
     return 1 if bad else 0

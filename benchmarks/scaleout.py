@@ -20,7 +20,6 @@ Prints a table and writes JSON.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import platform
@@ -33,7 +32,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from btlang.files import atomic_write  # noqa: E402
+from benchmarks.common import machine, write_result  # noqa: E402
 
 BTC = [sys.executable, "-m", "btlang.cli.main"]
 JOB = ["--islands", "6", "--pop", "128", "--fresh", "64", "--quiet"]  # the README's main job, shorter
@@ -84,7 +83,7 @@ def main() -> int:
     ap.add_argument("--out", default=str(ROOT / "benchmarks/results/scaleout.json"))
     args = ap.parse_args()
     job = [*JOB, "--generations", str(args.generations)]
-    results: dict = {"machine": f"{platform.machine()} {os.cpu_count()} cores, {platform.platform()}",
+    results: dict = {"machine": machine(), "platform": platform.platform(),
                      "python": platform.python_version(), "runs": args.runs, "generations": args.generations,
                      "settings": job}
     with tempfile.TemporaryDirectory() as tmp:
@@ -124,9 +123,7 @@ def main() -> int:
           "the paper's 20 runs x 79 generations:")
     for where, secs in results["projection"]["paper_20_runs_of_79_generations"].items():
         print(f"  {where:<22} {secs / 60:7.1f} min")
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    atomic_write(args.out, json.dumps(results, indent=1) + "\n")
-    print(f"wrote {args.out}")
+    write_result(Path(args.out), results)
     return 0
 
 

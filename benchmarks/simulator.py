@@ -24,9 +24,12 @@ import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
-from btlang.files import atomic_write
-from runtime.taichi_env import arch_usable
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from benchmarks.common import machine, write_result  # noqa: E402
+from runtime.taichi_env import arch_usable  # noqa: E402
 
 ROBOTS = 9
 SECONDS = 60.0
@@ -121,8 +124,8 @@ def main() -> int:
                 rows.append({"case": f"bytecode {arch}", **row})
     gen = next(r for r in rows if r["case"] == "bytecode cached" and r["sims"] == 256)
     summary = {
-        "machine": f"{platform.machine()} {os.cpu_count()} cores, "
-        f"{platform.processor() or platform.platform()}",
+        "machine": machine(),
+        "processor": platform.processor() or platform.platform(),
         "load_average_at_end": os.getloadavg(),
         "python": platform.python_version(),
         "robots": ROBOTS,
@@ -144,9 +147,8 @@ def main() -> int:
             f"{r['peak_rss_mb']:8.0f}"
         )
     print(f"one generation (256 individuals x 60 s x 9 robots): {gen['wall_s']:.3f} s wall")
-    os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
-    atomic_write(args.out, json.dumps(summary, indent=2))
-    print(f"wrote {args.out} at {time.strftime('%Y-%m-%d %H:%M:%S')}")
+    print(f"finished at {time.strftime('%Y-%m-%d %H:%M:%S')}")
+    write_result(Path(args.out), summary)
     return 0
 
 

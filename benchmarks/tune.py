@@ -30,6 +30,7 @@ from scipy import stats
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from benchmarks.common import machine, write_result  # noqa: E402
 from btlang.analysis.tune import COMPARE_SEED as DEFAULT_COMPARE_SEED  # noqa: E402
 from btlang.analysis.tune import tunable_constants  # noqa: E402
 from btlang.parser import parse_file  # noqa: E402
@@ -117,17 +118,14 @@ def main() -> int:
     print(f"target (<= {TARGET_S:.0f} s and better than the paper's tuning with p < 0.0001): "
           f"{'met' if ok else 'NOT met'}")
     summary = {
-        "machine": f"{platform.machine()} {os.cpu_count()} cores, "
-                   f"{platform.processor() or platform.platform()}",
+        "machine": machine(), "processor": platform.processor() or platform.platform(),
         "python": platform.python_version(), "command": cmd[1:], "flags": args.flags, "wall_s": wall,
         "target_s": TARGET_S, "target_met": ok, "runs": args.runs, "seed": args.seed,
         "settings": settings, "evals": report["evals"], "stop": report["stop"],
         "btc_tune_comparison": report["comparison"], "results": results, "welch": welch,
         "tuned_tree": tuned_text, "history": report["history"], "paper": PAPER,
     }
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps(summary, indent=1) + "\n")
-    print(f"wrote {args.out}")
+    write_result(Path(args.out), summary)
     return 0
 
 
