@@ -347,3 +347,42 @@ def test_a_population_given_alone_scales_the_elite_and_the_migrants_as_btc_evolv
     flags = ["--ea", ea, "--pop", str(pop)] + ([] if elite is None else ["--elite", str(elite)])
     assert cmd_evolve._config(parser.parse_args(flags)) == config  # btc evolve builds the same settings
     assert EAConfig.preset(ea) == EAConfig(ea=ea, **EA_PRESETS[ea])  # no pop: the preset's own 64 and 8
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(2, 600), st.data())
+def test_btc_evolve_migrants_sets_the_migration_count_with_or_without_a_population(pop, data):
+    import argparse
+
+    from btlang.cli import cmd_evolve
+
+    migrants = data.draw(st.integers(0, pop))
+    parser = argparse.ArgumentParser()
+    cmd_evolve.add_arguments(parser)
+    with_pop = cmd_evolve._config(parser.parse_args(["--pop", str(pop), "--migrants", str(migrants)]))
+    assert (with_pop.pop, with_pop.migrants) == (pop, migrants)
+    assert with_pop.elite == max(1, round(pop / 4))  # the elite still scales with --pop
+    alone = cmd_evolve._config(parser.parse_args(["--migrants", str(min(migrants, 256))]))
+    assert (alone.pop, alone.migrants) == (256, min(migrants, 256))
+
+
+def test_btc_evolve_refuses_more_migrants_than_the_population(tmp_path, capsys):
+    from btlang.cli.main import main
+
+    rc = main(["evolve", "--pop", "8", "--migrants", "9", "--generations", "1", "--out", str(tmp_path / "r")])
+    assert rc == 2
+    assert "bad evolution setting: migrants must be between 0 and pop" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
+
+
+def test_resume_refuses_to_change_the_migration_count():
+    import argparse
+
+    from btlang.cli import cmd_evolve
+    from btlang.cli.evolution_options import refuse_changes_on_resume
+    from btlang.errors import UsageError
+
+    parser = argparse.ArgumentParser()
+    cmd_evolve.add_arguments(parser)
+    with pytest.raises(UsageError, match=r"^--resume keeps the run's settings; cannot change --migrants$"):
+        refuse_changes_on_resume(parser.parse_args(["--resume", "somewhere", "--migrants", "2"]))

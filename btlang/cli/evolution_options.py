@@ -44,6 +44,10 @@ def add_population_options(p: argparse.ArgumentParser, per: str = "") -> None:
     d = DEFAULTS
     p.add_argument("--pop", type=int, help=f"population{per} (default {d.pop})")
     p.add_argument("--elite", type=int, help=f"elite{per} (default {d.elite}; pop/4 with --pop)")
+    p.add_argument("--migrants", type=int, metavar="N",
+                   help=f"migration{per}: the N least fit replaced each generation by the N fittest "
+                        f"heard from other islands (default {d.migrants}; at most what the elite leaves "
+                        "with --pop; 0: isolated islands)")
     length = p.add_mutually_exclusive_group()
     length.add_argument("--generations", type=int, help="stop after this many generations")
     length.add_argument("--minutes", type=positive_float,
@@ -98,9 +102,9 @@ def add_population_options(p: argparse.ArgumentParser, per: str = "") -> None:
 RACE_NOTE = "  final race (the elite only; population mean: the elite's)"
 
 # The options of add_population_options that a resumed run keeps from its checkpoint.
-KEPT_ON_RESUME = ("pop", "elite", "seconds", "robots", "seed", "profile", "backend", "arch", "model", "ea",
-                  "evaluations", "crn", "start", "p_replace", "p_crossover", "p_mutant", "fittest_min_evals",
-                  "rank", "final_race")
+KEPT_ON_RESUME = ("pop", "elite", "migrants", "seconds", "robots", "seed", "profile", "backend", "arch",
+                  "model", "ea", "evaluations", "crn", "start", "p_replace", "p_crossover", "p_mutant",
+                  "fittest_min_evals", "rank", "final_race")
 
 
 def refuse_changes_on_resume(args: argparse.Namespace, also: tuple[str, ...] = ()) -> None:
@@ -133,11 +137,10 @@ def base_config(args: argparse.Namespace) -> EAConfig:
 def population_overrides(args: argparse.Namespace) -> dict:
     """EAConfig overrides from the shared options; the elite and the migration count
     scale with --pop when they are not given (the paper's 64/256 and 8/256)."""
-    pop, elite = args.pop, args.elite
-    migrants = None
+    pop, elite, migrants = args.pop, args.elite, args.migrants
     if pop is not None:
-        scaled = scaled_to_pop(pop, elite)
-        elite, migrants = scaled.get("elite", elite), scaled.get("migrants")
+        scaled = scaled_to_pop(pop, elite, migrants)
+        elite, migrants = scaled.get("elite", elite), scaled.get("migrants", migrants)
     model = None
     if args.model:
         from runtime.config import load_model
