@@ -45,9 +45,9 @@ def add_population_options(p: argparse.ArgumentParser, per: str = "") -> None:
     p.add_argument("--pop", type=int, help=f"population{per} (default {d.pop})")
     p.add_argument("--elite", type=int, help=f"elite{per} (default {d.elite}; pop/4 with --pop)")
     p.add_argument("--migrants", type=int, metavar="N",
-                   help=f"migration{per}: the N least fit replaced each generation by the N fittest "
-                        f"heard from other islands (default {d.migrants}; at most what the elite leaves "
-                        "with --pop; 0: isolated islands)")
+                   help=f"migration{per}: up to N least fit replaced each generation by the fittest "
+                        f"heard from other islands (default {d.migrants}, with --pop at most pop - elite; "
+                        "0..pop, beyond pop - elite they replace elite members; 0: isolated islands)")
     length = p.add_mutually_exclusive_group()
     length.add_argument("--generations", type=int, help="stop after this many generations")
     length.add_argument("--minutes", type=positive_float,
