@@ -70,11 +70,29 @@ def ray_alone() -> Iterator[None]:
 @pytest.fixture(scope="session")
 def real_swarm_run(tmp_path_factory):
     """One small `btc evolve` run with the real swarm on (about a dozen segments, each with its
-    trajectory log), shared by the analysis tests; tests that change a run work on a copy."""
+    trajectory log), shared by the analysis tests; tests that change a run work on a copy.
+
+    The run is made once per test session: the first test process to need it evolves it (under a
+    lock), and every process gets its own copy of it, as if it had evolved it itself (the run is
+    deterministic; a private copy means no process ever sees another one's open store)."""
+    import shutil
+
     from btlang.cli.main import main
 
+    base = tmp_path_factory.getbasetemp()
+    shared = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base  # the session's folder
+    made, done = shared / "real_swarm_made" / "run", shared / "real_swarm_made.done"
+    with open(shared / "real_swarm_made.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            if not done.exists():
+                shutil.rmtree(made.parent, ignore_errors=True)  # what a failed try left
+                assert main(["evolve", "--islands", "2", "--pop", "16", "--seconds", "10", "--robots", "4",
+                             "--generations", "20", "--swap-every", "20", "--out", str(made), "--quiet",
+                             "--fresh", "0"]) == 0
+                done.touch()
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
     out = tmp_path_factory.mktemp("real_swarm") / "run"
-    assert main(["evolve", "--islands", "2", "--pop", "16", "--seconds", "10", "--robots", "4",
-                 "--generations", "20", "--swap-every", "20", "--out", str(out), "--quiet",
-                 "--fresh", "0"]) == 0
+    shutil.copytree(made, out)
     return out

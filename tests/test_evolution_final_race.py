@@ -127,6 +127,8 @@ def test_a_run_resumed_shorter_evaluates_its_newest_individuals_before_racing(tm
     assert not rest.islands[0].racing()
     rest.run()
     assert all(ind.n_evals >= 1 for isl in rest.islands for ind in isl.population)
+    # what progress lines and the summary say: generation 6 evaluated its newborns, it did not race
+    assert [h.raced for h in rest.history] == [False] * 7
     assert rest.fittest().n_evals >= 1 and all(isl.fittest().n_evals >= 1 for isl in rest.islands)
 
 
@@ -155,6 +157,7 @@ def test_a_run_stopped_during_the_race_resumes_exactly(tmp_path):
     rest = Evolution.resume(tmp_path, noisy_fitness)
     rest.run()
     assert [h.best for h in rest.history] == [h.best for h in whole.history]
+    assert [h.raced for h in rest.history] == [h.raced for h in whole.history] == [False] * 4 + [True] * 3
     assert [ind.id for ind in rest.islands[1].population] == [ind.id for ind in whole.islands[1].population]
     assert rest.fittest().id == whole.fittest().id
 

@@ -62,7 +62,7 @@ def test_a_frictionless_push_moves_the_frisbee_along_the_contact_normal():
 
 def test_friction_at_the_contact_keeps_an_off_centre_frisbee_on_the_robot_nose():
     slips = []
-    for mu in (0.0, 0.8):
+    for mu in (0.0, QUIET.contact_friction):  # the default profile's friction (its simulator is `one`'s)
         sim = make(dataclasses.replace(QUIET, contact_friction=mu))
         start(sim, [[[R + DISC + 0.002, 0.04, math.pi]]], [[0.0, 0.0]])
         sim.run(30)

@@ -202,7 +202,7 @@ def _progress_line(evo: Evolution, summary: GenerationSummary) -> str:
     if len(bests) <= 4:
         text += "EA by island " + " ".join(f"{b:+.3f}" for b in bests) + "  "
     text += f"{summary.sims_per_second:6.0f} sims/s  {summary.wall_seconds:5.1f}s"
-    if evo.config.racing(summary.generation):
+    if summary.raced:
         text += RACE_NOTE
     if evo.bridge is not None:
         text += f"  net in {summary.remote_in}"
@@ -224,7 +224,7 @@ def _summary(evo: Evolution, best: Individual, out: Path, paths: tuple[Path, Pat
         pop_mean = last.mean[k] if last else float("nan")
         lines.append(f"{isl.index:>6}  {b.id:<13d}  {b.n_evals:>5}  {b.mean:+12.3f}  {pop_mean:+15.3f}")
     if last:
-        whose = " (the final race: the elite's evaluations)" if evo.config.racing(last.generation) else ""
+        whose = " (the final race: the elite's evaluations)" if last.raced else ""
         lines.append(f"EA fitness (mean of the islands' fittest): {last.ea_fitness:+.3f}   "
                      f"population mean{whose}: {last.population_mean:+.3f}")
     if evo.segments:

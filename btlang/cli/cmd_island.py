@@ -85,7 +85,7 @@ def _progress_line(evo: Evolution, summary: GenerationSummary) -> str:
             f"heard {heard} from {len(island.heard)} islands  "
             f"{summary.sims_per_second:7.0f} sims/s  {summary.wall_seconds:5.1f}s"
             + (f"  rejected {summary.rejected} migrants" if summary.rejected else "")
-            + (RACE_NOTE if evo.config.racing(summary.generation) else ""))
+            + (RACE_NOTE if summary.raced else ""))
 
 
 def _checkpointed_island(state: object) -> int | None:

@@ -82,6 +82,9 @@ class GenerationSummary:
     remote_in: int = 0  # migrants heard from other processes' islands this generation
     rejected: int = 0  # migrant messages refused so far (network and islands), never fatal
     migrants_in: list[int] = field(default_factory=list)  # per island: migrants that entered (not saved)
+    # Whether this generation's simulations went to the islands' elites (Island.racing: a generation of
+    # the final race whose population was all evaluated; a shortened resume may evaluate first)
+    raced: bool = False
 
     @property
     def ea_fitness(self) -> float:
@@ -103,13 +106,14 @@ class GenerationSummary:
         return {"generation": self.generation, "experiment_time": self.experiment_time,
                 "wall_seconds": self.wall_seconds, "eval_seconds": self.eval_seconds,
                 "simulations": self.simulations, "mean": self.mean, "best": self.best,
-                "remote_in": self.remote_in}
+                "remote_in": self.remote_in, "raced": self.raced}
 
     @classmethod
     def from_json(cls, d: dict) -> GenerationSummary:
         return cls(int(d["generation"]), float(d["experiment_time"]), float(d["wall_seconds"]),
                    int(d["simulations"]), [float(x) for x in d["mean"]], [float(x) for x in d["best"]],
-                   eval_seconds=float(d.get("eval_seconds", 0.0)), remote_in=int(d.get("remote_in", 0)))
+                   eval_seconds=float(d.get("eval_seconds", 0.0)), remote_in=int(d.get("remote_in", 0)),
+                   raced=d.get("raced") is True)
 
 
 def write_atomic(path: Path, text: str) -> None:
@@ -225,6 +229,7 @@ class Evolution:
     def step(self) -> GenerationSummary:
         start = time.perf_counter()
         cfg = self.config
+        raced = any(isl.racing() for isl in self.islands)
         trees = [t for isl in self.islands for t in isl.trees()]
         scenarios = np.concatenate([isl.scenario_ids() for isl in self.islands])
         fitness = np.asarray(self.evaluate(trees, scenarios), dtype=np.float64)
@@ -261,7 +266,8 @@ class Evolution:
         summary = GenerationSummary(self.generation - 1, t_now, time.perf_counter() - start, len(trees),
                                     [r.mean_fitness for r in reports], [r.best.mean for r in reports],
                                     segments, eval_seconds=wall, remote_in=remote_in,
-                                    rejected=rejected, migrants_in=[len(r.migrants_in) for r in reports])
+                                    rejected=rejected, migrants_in=[len(r.migrants_in) for r in reports],
+                                    raced=raced)
         self.history.append(summary)
         if self.out_dir is not None:
             self.checkpoint()
