@@ -9,6 +9,7 @@ it was and no temporary file behind. Errors are ``OSError``; callers say which f
 from __future__ import annotations
 
 import os
+import stat
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -30,6 +31,15 @@ def new_file_mode() -> int:
     return 0o666 & ~mask
 
 
+def _is_special(path: Path) -> bool:
+    """Whether ``path`` exists (after links) as something other than a regular file or a folder."""
+    try:
+        kind = os.stat(path).st_mode
+    except OSError:
+        return False  # absent (or out of reach): the new file takes its place, or the write says why
+    return not (stat.S_ISREG(kind) or stat.S_ISDIR(kind))
+
+
 @contextmanager
 def atomic_file(path: str | os.PathLike[str], binary: bool = False, mode: int | None = None,
                 newline: str | None = "\n") -> Iterator[IO[Any]]:
@@ -39,9 +49,15 @@ def atomic_file(path: str | os.PathLike[str], binary: bool = False, mode: int | 
     ``open()`` would give a new file under the umask; mkstemp's own are private).
     ``newline``: for text, how line ends are written (default ``\\n`` whatever the platform; ``""``
     writes them untranslated, as the csv module wants). A symbolic link at ``path`` is replaced by
-    the file; pass ``os.path.realpath(path)`` to write through it instead.
+    the file; pass ``os.path.realpath(path)`` to write through it instead. A target that is not a
+    regular file (``/dev/null``, ``/dev/stdout``, a named pipe, or a link to one) is written into
+    directly, as ``open()`` would: replacing it would put a plain file where the device was.
     """
     target = Path(path)
+    if _is_special(target):
+        with (open(target, "wb") if binary else open(target, "w", encoding="utf-8", newline=newline)) as out:
+            yield out
+        return
     if mode is None:
         try:
             mode = os.stat(target).st_mode & 0o7777

@@ -26,12 +26,13 @@ scale``). A simulation's result is the same either way, and whatever else shares
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
-from btlang.ast import Node, node_count
+from btlang.ast import Node, depth, node_count
 from btlang.codegen import bytecode, module, specialised
 from btlang.errors import BtlangError
 from runtime.config import SimConfig
@@ -50,6 +51,7 @@ LOOP_BUDGET = 65535
 # 30 simulations of one world share one compiled module (a compile costs seconds; the unused slots
 # cost only memory, since every kernel runs to the batch's own count).
 MIN_CAPACITY = 32
+FRAMES_PER_LEVEL = 40  # Python frames Taichi's frontend may need a level of a specialised tree (22 seen)
 CAPACITY_STEP = 1024
 _MODULES: dict[tuple, object] = {}
 
@@ -100,6 +102,15 @@ def _get_module(
         mod.init_tables()  # type: ignore[attr-defined]
         _MODULES[key] = mod
     return mod
+
+
+def _allow_deep_frontend(tree_depth: int) -> None:
+    """Let Taichi's frontend compile specialised code for a tree ``tree_depth`` levels deep: it
+    inlines one ti.func per node, recursively, about 22 Python frames a level, so Python's default
+    limit of 1000 stopped trees deeper than about 44 levels (the parser allows 200). Never lowers it."""
+    need = 500 + FRAMES_PER_LEVEL * tree_depth  # shallow trees leave the limit as it is
+    if sys.getrecursionlimit() < need:
+        sys.setrecursionlimit(need)
 
 
 class Simulator:
@@ -244,8 +255,14 @@ class Simulator:
             )
         if tos.min() < 0 or tos.max() >= len(trees):
             raise BtlangError("tree_of_sim names a tree index out of range")
+        limit = self.config.limits.max_nodes
+        for tree in trees:  # both backends hold the same trees (bytecode arrays have max_nodes rows)
+            if node_count(tree) > limit:
+                raise BtlangError(f"tree has {node_count(tree)} nodes; the simulator holds at most {limit} "
+                                  "(Limits.max_nodes)")
         if self.backend == "specialised":
             distinct = list(dict.fromkeys(trees))
+            _allow_deep_frontend(max(depth(t) for t in distinct))
             ctrl = specialised.controller_source(distinct)
             mod = _get_module(self._module_config, self.max_sims, len(distinct), self.count_ticks, ctrl,
                               self.robots_vary, self.arch)

@@ -3,6 +3,7 @@ attacks); what is refused is bad usage (exit 2), and the files are left exactly 
 
 from __future__ import annotations
 
+import os
 import sqlite3
 from pathlib import Path
 
@@ -114,3 +115,44 @@ def test_a_run_folders_results_and_logs_are_not_overwritten(tmp_path, capsys):
     assert (folder / "best.bt").read_text() == "(sel avoiding bfront)\n"
     assert (folder / "logs" / "segment_01.npz").read_bytes() == b"LOG"
     assert run(capsys, "reduce", str(src), "-o", str(folder / "mine.bt"))[0] == 0  # a new file is fine
+
+
+def test_sim_refuses_to_log_over_its_tree_or_a_run_and_says_so_before_simulating(tmp_path, capsys):
+    src = tmp_path / "tree.bt"
+    src.write_text(TREE)
+    folder = run_folder(tmp_path)
+    store = (folder / "run.sqlite").read_bytes()
+    (folder / "best.bt").write_text(TREE)
+    small = ["--sims", "1", "--seconds", "0.5", "--robots", "1"]
+    for target, says in ((src, "is an input of this command"),
+                         (folder / "run.sqlite", "is part of a run folder"),
+                         (folder / "best.bt", "is a file of a run folder")):
+        code, out, err = run(capsys, "sim", str(src), *small, "--log", str(target))
+        assert (code, out) == (2, "")
+        assert err == f"btc sim: error: {target}: {says}; refusing to write over it\n"
+    assert src.read_text() == TREE and (folder / "best.bt").read_text() == TREE
+    assert (folder / "run.sqlite").read_bytes() == store
+    code, out, err = run(capsys, "sim", str(src), *small, "--log", str(tmp_path / "nowhere" / "x.npz"))
+    assert (code, out, err) == (1, "", f"btc sim: error: {tmp_path / 'nowhere' / 'x.npz'}: cannot write: "
+                                       f"no folder {tmp_path / 'nowhere'}\n")
+
+
+def btc_shell(command: str, tmp_path: Path) -> tuple[int, str]:
+    """``command`` (a shell line; its ``btc`` is this checkout's) run in a shell: exit code, stderr."""
+    import subprocess
+    import sys
+
+    done = subprocess.run(["bash", "-c", command.replace("btc ", f"{sys.executable} -m btlang.cli.main ", 1)],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=120,
+                          env={**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])})
+    return done.returncode, done.stderr
+
+
+def test_a_full_device_or_a_closed_stream_is_one_line_not_a_traceback(tmp_path):
+    (tmp_path / "t.bt").write_text(TREE)
+    assert btc_shell("btc show t.bt > /dev/full", tmp_path) == (
+        1, "btc show: error: cannot write: No space left on device\n")
+    assert btc_shell("btc show t.bt >&-", tmp_path) == (2, "btc show: error: standard output is closed\n")
+    assert btc_shell("btc check - <&-", tmp_path) == (
+        1, "<stdin>: error: cannot read standard input: it is closed\n")
+    assert btc_shell("btc check - < t.bt", tmp_path)[0] == 0

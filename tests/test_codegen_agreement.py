@@ -128,3 +128,22 @@ def test_component_nodes_and_vfwd_agree(backend, hists, seed):
     from btlang.parser import parse
 
     assert_agree([(parse(t), h) for t, h in zip(COMPONENT_TREES, hists, strict=True)], seed, backend)
+
+
+def test_a_tree_as_deep_as_the_parser_allows_compiles_specialised_and_agrees():
+    """Taichi's frontend inlines one ti.func per node, recursively: a tree 50 levels deep once ran
+    Python out of stack there (RecursionError) where the bytecode ran it. (Not a hypothesis test:
+    the fix raises Python's recursion limit, which hypothesis would warn about.)"""
+    from btlang.interpreter import Sensors
+    from btlang.parser import parse
+    from btlang.parser.parser import MAX_NESTING
+    from btlang.testing import blue_vector
+
+    levels = MAX_NESTING - 4  # the inner part is 3 levels, the prefix one more
+    inner = "(seqm (seq bleft (movcv vgoal 1 20)) (selm bright (mulas vscr vattr 2)) (movv vgoal vscr))"
+    tree = with_prefix(parse("(invert " * levels + inner + ")" * levels))
+    f = np.float32
+    history = [Sensors(vblue=blue_vector((k % 2 == 0, False, k % 3 == 0)), vup=(f(0.6), f(-0.8)),
+                       vattr=(f(0.3 * k), f(-0.2)), vprox=(f(0.0), f(0.0)), prox=(f(0.0),) * 8,
+                       blue=(k % 2 == 0, False, k % 3 == 0)) for k in range(8)]
+    assert_agree([(tree, history)], 7, "specialised")

@@ -65,3 +65,23 @@ def test_csv_style_newlines_are_written_untranslated(tmp_path):
     with atomic_file(path, newline="") as f:
         f.write("a,b\r\n1,2\r\n")
     assert path.read_bytes() == b"a,b\r\n1,2\r\n"
+
+
+def test_a_pipe_or_a_link_to_one_is_written_into_not_replaced(tmp_path):
+    """What holds for /dev/null and /dev/stdout, on a named pipe of the test's own (replacing a
+    device here would damage the machine if it failed)."""
+    import threading
+
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    link = tmp_path / "to_pipe"
+    link.symlink_to(fifo)
+    for target, data in ((fifo, "through the pipe\n"), (link, b"\x00\x01 through the link")):
+        got: list[bytes] = []
+        reader = threading.Thread(target=lambda out=got: out.append(fifo.read_bytes()), daemon=True)
+        reader.start()
+        atomic_write(target, data)
+        reader.join(10)
+        assert got == [data if isinstance(data, bytes) else data.encode()]
+    assert fifo.is_fifo() and link.is_symlink() and os.readlink(link) == str(fifo)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pipe", "to_pipe"]  # no temporary left

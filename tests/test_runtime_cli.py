@@ -25,6 +25,18 @@ def test_sim_prints_json_fitness_and_writes_a_log(tmp_path, capsys):
     png = tmp_path / "trails.png"
     assert main(["render", str(log), "-o", str(png)]) == 0
     assert png.read_bytes()[:4] == b"\x89PNG"
+    svg = tmp_path / "trails.svg"  # the format its name says
+    assert main(["render", str(log), "-o", str(svg)]) == 0
+    assert b"<svg" in svg.read_bytes()[:400]
+    capsys.readouterr()
+    assert main(["render", str(log), "-o", str(tmp_path / "trails.txt")]) == 2
+    assert capsys.readouterr().err == (f"btc render: error: {tmp_path / 'trails.txt'}: a figure is "
+                                       "written as .png or .svg, not '.txt'\n")
+    for dpi in ("0", "-1", "100000"):
+        with pytest.raises(SystemExit) as e:
+            main(["render", str(log), "-o", str(png), "--dpi", dpi])
+        assert e.value.code == 2
+    assert not (tmp_path / "trails.txt").exists()
 
 
 def test_sim_text_output_and_bad_input(tmp_path, capsys):

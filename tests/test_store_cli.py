@@ -136,3 +136,12 @@ def test_a_damaged_store_is_a_clear_error_and_does_not_hide_the_others(tmp_path,
     assert rc == 0 and err.count("warning") == 3
     rows = {line.split()[0].rsplit("/", 1)[-1]: line.split()[1] for line in out.splitlines()[1:]}
     assert rows == {"good": "finished", "dropped": "damaged", "badconfig": "damaged", "listconfig": "damaged"}
+
+
+@pytest.mark.parametrize("flag", ["--island", "--generation"])
+@pytest.mark.parametrize("value", ["-1", "99999999999999999999", "x"])
+def test_runs_best_refuses_a_number_no_store_holds_as_bad_usage(tmp_path, capsys, flag, value):
+    with pytest.raises(SystemExit) as e:
+        main(["runs", "best", str(tmp_path), flag, value])
+    assert e.value.code == 2
+    assert f"argument {flag}: expected" in capsys.readouterr().err

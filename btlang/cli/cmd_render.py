@@ -11,6 +11,8 @@ import argparse
 import os
 from typing import TYPE_CHECKING
 
+from btlang.analysis.figures import figure_format
+from btlang.cli.arguments import positive_int
 from btlang.errors import BtlangError
 from btlang.files import atomic_file
 from btlang.outputs import guard_output
@@ -21,8 +23,20 @@ if TYPE_CHECKING:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("log", metavar="LOG", help="a trajectory log (.npz) from `btc sim --log`")
-    parser.add_argument("-o", "--output", metavar="PNG", default="trails.png", help="image to write")
-    parser.add_argument("--dpi", type=int, default=120)
+    parser.add_argument("-o", "--output", metavar="IMAGE", default="trails.png",
+                        help="image to write: .png or .svg (default trails.png)")
+    parser.add_argument("--dpi", type=_dpi, default=120,
+                        help=f"resolution of a .png (1..{MAX_DPI}, default 120)")
+
+
+MAX_DPI = 1200  # 8 x 6.4 inches at 1200 dpi is 74 megapixels: past that, memory runs out
+
+
+def _dpi(text: str) -> int:
+    dpi = positive_int(text)
+    if dpi > MAX_DPI:
+        raise argparse.ArgumentTypeError(f"expected at most {MAX_DPI}, got {dpi}")
+    return dpi
 
 
 def render(log: TrajectoryLog, path: str, dpi: int = 120) -> None:
@@ -37,7 +51,7 @@ def render(log: TrajectoryLog, path: str, dpi: int = 120) -> None:
     try:
         draw_trails(ax, log, node_labels(log))
         with atomic_file(path, binary=True) as f:
-            fig.savefig(f, dpi=dpi, format="png")
+            fig.savefig(f, dpi=dpi, format=figure_format(path))
     finally:
         plt.close(fig)
 
@@ -48,6 +62,7 @@ def run(args: argparse.Namespace) -> int:
     if not os.path.exists(args.log):
         raise BtlangError(f"{args.log}: no such file")
     guard_output(args.output, [args.log])
+    figure_format(args.output)  # a suffix it cannot write is bad usage, before anything is read
     log = TrajectoryLog.load(args.log)
     try:
         render(log, args.output, args.dpi)

@@ -24,6 +24,19 @@ from btlang.evolution.store import DB_NAME, RunStore, find_runs
 from btlang.files import atomic_file
 from btlang.outputs import guard_output
 
+MAX_NUMBER = 2**62  # island and generation numbers a store can hold (SQLite's integers are 64-bit)
+
+
+def _number(text: str) -> int:
+    """An island or generation number: a whole number 0..MAX_NUMBER (larger ones match nothing)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if not 0 <= value <= MAX_NUMBER:
+        raise argparse.ArgumentTypeError(f"expected 0..{MAX_NUMBER}, got {text[:30]}")
+    return value
+
 DEFAULT_RUNS_DIR = listing.DEFAULT_FOLDER
 
 EXPORT_TABLES = {
@@ -44,12 +57,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument("dirs", nargs="*", metavar="DIR", help=f"folders to search (default {DEFAULT_RUNS_DIR}/)")
     p = sub.add_parser("show", help="a run's config and per-island generation table")
     p.add_argument("run", metavar="RUN")
-    p.add_argument("--island", type=int, help="only this island")
+    p.add_argument("--island", type=_number, help="only this island")
     p.add_argument("--last", type=int, metavar="N", help="only the last N generations of each island")
     p = sub.add_parser("best", help="print the fittest tree (a .bt text) of a run")
     p.add_argument("run", metavar="RUN")
-    p.add_argument("--island", type=int, help="this island's fittest (default: the fittest island)")
-    p.add_argument("--generation", type=int, help="at this generation (default: each island's last)")
+    p.add_argument("--island", type=_number, help="this island's fittest (default: the fittest island)")
+    p.add_argument("--generation", type=_number, help="at this generation (default: each island's last)")
     p.add_argument("--full", action="store_true", help="with the fixed prefix (sel avoiding ...)")
     p.add_argument("--fresh", type=int, metavar="N",
                    help="evaluate the run's candidates (final elites, every generation's champions) on N "

@@ -21,6 +21,7 @@ import numpy as np
 
 from btlang.cli.arguments import duration, positive_int, seed
 from btlang.errors import BtlangError, UsageError
+from btlang.outputs import check_writable, guard_output
 from btlang.parser import parse_file
 from btlang.stats import mean_ci95
 from runtime.config import MAX_ROBOTS, PROFILES, STARTS, SimConfig, load_model, randomised
@@ -81,6 +82,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     tree = parse_file(args.file).root
+    if args.log:  # before the simulation: never over the tree or a run's files, into a folder that exists
+        guard_output(args.log, [args.file, args.model])
+        check_writable(args.log)
     if args.robots > MAX_ROBOTS:
         raise UsageError(f"--robots must be 1..{MAX_ROBOTS}")
     model = load_model(args.model) if args.model else None

@@ -75,6 +75,10 @@ def main(argv: list[str] | None = None) -> int:
     if not args.command:
         parser.print_help()
         return 2
+    if sys.stdout is None or sys.stderr is None:  # started with a standard stream closed (>&-)
+        if sys.stderr is not None:
+            print(f"btc {args.command}: error: standard output is closed", file=sys.stderr)
+        return 2
     try:
         return int(modules[args.command].run(args) or 0)  # type: ignore[attr-defined]
     except UsageError as e:
@@ -89,6 +93,10 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         return 0
+    except OSError as e:  # the machine's, not btlang's: a full disk or device under an output, a stream gone
+        where = f" {e.filename}:" if e.filename else ""
+        print(f"btc {args.command}: error:{where} cannot write: {e.strerror or e}", file=sys.stderr)
+        return 1
     except Exception as e:  # a bug in btlang: still no traceback unless asked for
         if os.environ.get("BTC_TRACEBACK"):
             raise

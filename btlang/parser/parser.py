@@ -514,7 +514,12 @@ def read_source(path: str) -> bytes:
     """The bytes of a btlang file (``-``: standard input), at most ``MAX_SOURCE_BYTES``, or a
     BtlangError naming the file."""
     if path == STDIN:
-        return read_bounded(sys.stdin.buffer, display_name(path))
+        if sys.stdin is None:  # started with standard input closed (<&-)
+            raise BtlangError("<stdin>: error: cannot read standard input: it is closed")
+        try:
+            return read_bounded(sys.stdin.buffer, display_name(path))
+        except OSError as e:
+            raise BtlangError(f"<stdin>: error: cannot read standard input: {e.strerror}") from None
     try:
         with open(path, "rb") as f:
             return read_bounded(f, path)
