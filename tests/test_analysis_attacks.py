@@ -81,7 +81,8 @@ def test_a_damaged_segment_row_is_bad_input(real_swarm_run, tmp_path, capsys):
                  ["report", str(run), "--no-sim", "-o", str(tmp_path / "r.html")]):
         assert main(argv) == 1, argv
         err = capsys.readouterr().err.strip().splitlines()[-1]
-        assert "damaged run store: segment 1 is not a segment" in err, argv
+        assert "damaged run store: a row of table segments holds values of the wrong kind (row 1)" in err, \
+            argv
     assert not (tmp_path / "r.html").exists()
 
 

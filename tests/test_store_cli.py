@@ -120,22 +120,32 @@ def test_a_damaged_store_is_a_clear_error_and_does_not_hide_the_others(tmp_path,
     import sqlite3
 
     make_run(tmp_path / "runs" / "good")
-    for name, damage in (("dropped", "DROP TABLE migrations"),
-                         ("badconfig", "UPDATE runs SET config = '{bad'"),
-                         ("listconfig", "UPDATE runs SET config = '[1]'")):
+    kinds = "holds values of the wrong kind"
+    damages = {"dropped": ("DROP TABLE migrations", "no table migrations"),
+               "badconfig": ("UPDATE runs SET config = '{bad'", "Expecting property name"),
+               "listconfig": ("UPDATE runs SET config = '[1]'", "the run's config is not a JSON object"),
+               "norun": ("DELETE FROM runs", "no run row (table runs)"),
+               "stats": ("UPDATE generations SET stats = '{bad' WHERE generation = 1",
+                         f"a row of table generations {kinds}"),
+               "parents": ("UPDATE individuals SET parents = '{\"a\": 1}'",
+                           f"a row of table individuals {kinds}"),
+               "tree": ("UPDATE individuals SET tree = x'00'", f"a row of table individuals {kinds}"),
+               "evals": ("UPDATE population SET n_evals = 'x' WHERE slot = 2",
+                         f"a row of table population {kinds}"),
+               "segment": ("UPDATE segments SET f_real = 'high'", f"a row of table segments {kinds}")}
+    for name, (damage, _) in damages.items():
         make_run(tmp_path / "runs" / name)
         with sqlite3.connect(tmp_path / "runs" / name / "run.sqlite") as db:
             db.execute(damage)
-    for name, words in (("dropped", "damaged run store: no table migrations"),
-                        ("badconfig", "damaged run store: Expecting property name"),
-                        ("listconfig", "damaged run store: the run's config is not a JSON object")):
+    for name, (_, words) in damages.items():
         for command in ("show", "best"):
             rc, out, err = btc(capsys, command, str(tmp_path / "runs" / name))
-            assert (rc, out) == (1, "") and words in err and "internal error" not in err
+            assert (rc, out) == (1, "") and f"damaged run store: {words}" in err, (name, err)
+            assert "internal error" not in err and err.count("\n") == 1
     rc, out, err = btc(capsys, "list", str(tmp_path / "runs"))
-    assert rc == 0 and err.count("warning") == 3
+    assert rc == 0 and err.count("warning") == len(damages)
     rows = {line.split()[0].rsplit("/", 1)[-1]: line.split()[1] for line in out.splitlines()[1:]}
-    assert rows == {"good": "finished", "dropped": "damaged", "badconfig": "damaged", "listconfig": "damaged"}
+    assert rows == {"good": "finished", **{name: "damaged" for name in damages}}
 
 
 @pytest.mark.parametrize("flag", ["--island", "--generation"])

@@ -143,6 +143,36 @@ TABLES = tuple(re.findall(r"CREATE TABLE (\w+)", SCHEMA))  # every table a store
 # that a btlang of this schema version that still writes it can share a store with this one.
 MIGRATIONS = {1: FRESH_SCHEMA}
 
+# JSON columns and the JSON type their every value must have.
+JSON_COLUMNS = {("runs", "config"): "object", ("generations", "stats"): "object",
+                ("individuals", "parents"): "array", ("segments", "trees"): "array"}
+
+
+def _row_checks(schema: str) -> dict[str, str]:
+    """Per table, an SQL condition true of a row whose values have the types the schema declares
+    (INTEGER an integer, REAL a number, TEXT text, NULL only where allowed; JSON_COLUMNS valid
+    JSON of their kind): what a store opened from a file is checked against, since SQLite itself
+    keeps any value in any column."""
+    kinds = {"INTEGER": ("'integer'",), "REAL": ("'real'", "'integer'"), "TEXT": ("'text'",)}
+    checks: dict[str, str] = {}
+    for table, body in re.findall(r"CREATE TABLE (\w+) \((.*?)\);\n", schema, re.S):
+        conditions = []
+        for line in body.splitlines():
+            m = re.match(r"\s*(\w+) (INTEGER|REAL|TEXT|BLOB)\b(.*)", line)
+            if m is None or m[2] == "BLOB":
+                continue
+            column, kind, rest = m[1], m[2], m[3]
+            allowed = kinds[kind] + (() if "NOT NULL" in rest or "PRIMARY KEY" in rest else ("'null'",))
+            conditions.append(f"typeof({column}) IN ({', '.join(allowed)})")
+            if (table, column) in JSON_COLUMNS:
+                conditions.append(f"(json_valid({column}) AND json_type({column}) = "
+                                  f"'{JSON_COLUMNS[table, column]}')")
+        checks[table] = " AND ".join(conditions)
+    return checks
+
+
+ROW_CHECKS = _row_checks(SCHEMA)
+
 # An individual of a recorded population is inserted once; if a migrant placeholder
 # ("remote") came first (the source island records after the island it migrated to), the
 # real row replaces the placeholder.
@@ -295,17 +325,23 @@ class RunStore:
 
     @staticmethod
     def _damage(conn: sqlite3.Connection) -> str | None:
-        """What makes an opened store unusable (a table of the schema missing, a run whose
-        config is not a JSON object), or None; read once on open, so that every later query
-        may trust the schema."""
+        """What makes an opened store unusable (a table of the schema missing, no run row, a row
+        whose values are not of the kinds the schema declares: ``ROW_CHECKS``), or None; read once
+        on open, so that every later query may trust the schema and the kinds of its values."""
         try:
             tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
             missing = sorted(set(TABLES) - tables)
             if missing:
                 return f"no table {', '.join(missing)}"
+            if conn.execute("SELECT count(*) FROM runs").fetchone()[0] != 1:
+                return "no run row (table runs)"
             for (config,) in conn.execute("SELECT config FROM runs"):
                 if not isinstance(json.loads(config), dict):
                     return "the run's config is not a JSON object"
+            for table, condition in ROW_CHECKS.items():
+                bad = conn.execute(f"SELECT rowid FROM {table} WHERE NOT ({condition}) LIMIT 1").fetchone()
+                if bad is not None:
+                    return f"a row of table {table} holds values of the wrong kind (row {bad[0]})"
         except (sqlite3.DatabaseError, ValueError, TypeError) as e:
             return str(e).splitlines()[0] if str(e) else type(e).__name__
         return None
