@@ -8,9 +8,12 @@ behaviour metrics. Plain numpy arrays, saved as one ``.npz`` file
 from __future__ import annotations
 
 import json
+import math
 import os
 import zipfile
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields
+from typing import Any
 
 import numpy as np
 
@@ -58,6 +61,64 @@ def _shape_problem(arrays: dict[str, np.ndarray]) -> str | None:
         if arrays[name].shape != want:
             return f"{name} has shape {arrays[name].shape}, expected {want} for {sizes['T']} ticks of " \
                    f"{sizes['R']} robots"
+    return None
+
+
+def _number(v: Any) -> bool:
+    return type(v) in (int, float) and math.isfinite(v)
+
+
+MAX_NODE_INDEX = 1 << 15  # acting holds int16 preorder indices (-1: no node)
+# meta keys the analyses read, and what each must be when present (other keys pass through)
+META_KINDS: dict[str, tuple[str, Callable[[Any], bool]]] = {
+    "tree": ("text", lambda v: isinstance(v, str)),
+    "dt": ("a positive number", lambda v: _number(v) and v > 0),
+    "robot_radius": ("a positive number", lambda v: _number(v) and v > 0),
+    "frisbee_radius": ("a positive number", lambda v: _number(v) and v > 0),
+    "sum_dx": ("a number", _number),
+    "seed": ("a whole number", lambda v: type(v) is int),
+    "scenario": ("a whole number", lambda v: type(v) is int),
+}
+
+
+HEADER_READERS = {(1, 0): np.lib.format.read_array_header_1_0, (2, 0): np.lib.format.read_array_header_2_0}
+
+
+def _declared_size_problem(path: str) -> str | None:
+    """A member of the archive whose header declares more than MAX_UNPACKED_BYTES (a few bytes of
+    header can ask for terabytes), or None."""
+    with zipfile.ZipFile(path) as archive:
+        for info in archive.infolist():
+            if not info.filename.endswith(".npy"):
+                continue
+            with archive.open(info) as member:
+                version = np.lib.format.read_magic(member)
+                read_header = HEADER_READERS.get(version)
+                if read_header is None:
+                    return f"{info.filename[:-4]} is an .npy file of version {version}"
+                shape, _, dtype = read_header(member)
+            size = math.prod(shape) * dtype.itemsize
+            if size > MAX_UNPACKED_BYTES:
+                return f"{info.filename[:-4]} declares {size} bytes, more than {MAX_UNPACKED_BYTES}"
+    return None
+
+
+def _value_problem(arrays: dict[str, np.ndarray], meta: Any) -> str | None:
+    """Values no simulation writes (a NaN pose, a status other than 0, 1, 2, a node index out of
+    range) or a meta entry of the wrong kind, or None."""
+    for name, kind in KINDS.items():
+        if kind == "f" and not np.isfinite(arrays[name]).all():
+            return f"{name} holds values that are not finite"
+    if arrays["status"].size and not np.isin(arrays["status"], (0, 1, 2)).all():
+        return "status holds values other than 0, 1, 2"
+    acting = arrays["acting"]
+    if acting.size and not (acting.min() >= -1 and acting.max() < MAX_NODE_INDEX):
+        return f"acting holds node indices outside -1..{MAX_NODE_INDEX - 1}"
+    if not isinstance(meta, dict):
+        return "its meta is not a JSON object"
+    for key, (what, ok) in META_KINDS.items():
+        if key in meta and not ok(meta[key]):
+            return f"its meta's {key} is not {what}"
     return None
 
 
@@ -110,6 +171,9 @@ class TrajectoryLog:
                 unpacked = sum(info.file_size for info in archive.infolist())
             if unpacked > MAX_UNPACKED_BYTES:
                 raise bad(f"it would unpack to {unpacked} bytes, more than {MAX_UNPACKED_BYTES}")
+            declared = _declared_size_problem(path)
+            if declared:
+                raise bad(declared)
             with np.load(path, allow_pickle=False) as data:
                 missing = [name for name in ARRAYS if name not in data]
                 if missing:
@@ -120,11 +184,9 @@ class TrajectoryLog:
             raise
         except (OSError, KeyError, ValueError, EOFError, RecursionError, zipfile.BadZipFile) as e:
             raise bad(str(e).split(". ")[0] or type(e).__name__) from None
-        problem = _shape_problem(arrays)
+        problem = _shape_problem(arrays) or _value_problem(arrays, meta)
         if problem:
             raise bad(problem)
-        if not isinstance(meta, dict):
-            raise bad("its meta is not a JSON object")
         return TrajectoryLog(**arrays, meta=meta)
 
     def first_difference(self, other: TrajectoryLog) -> tuple[int, str] | None:

@@ -28,6 +28,26 @@ def rewritten(tmp_path, good, change) -> str:
     return str(path)
 
 
+def forged_header(tmp_path, good) -> str:
+    """The good log with its poses' .npy header saying (1e11, 2, 3) float32: a few bytes that would
+    have numpy allocate 2.6 TB."""
+    import io
+    import zipfile
+
+    path = tmp_path / "forged.npz"
+    with zipfile.ZipFile(good) as src, zipfile.ZipFile(path, "w") as dst:
+        for info in src.infolist():
+            data = src.read(info)
+            if info.filename == "poses.npy":
+                header = np.lib.format.header_data_from_array_1_0(np.zeros((1, 2, 3), np.float32))
+                header["shape"] = (110_000_000_000, 2, 3)
+                out = io.BytesIO()
+                np.lib.format.write_array_header_1_0(out, header)
+                data = out.getvalue() + data[-24:]
+            dst.writestr(info.filename, data)
+    return str(path)
+
+
 def test_a_good_log_loads(good):
     log = TrajectoryLog.load(str(good))
     assert log.ticks == 10 and log.robots == 2
@@ -51,6 +71,21 @@ def test_a_good_log_loads(good):
      "poses holds <U"),
     (lambda tmp, good: rewritten(tmp, good, lambda a: a.update(meta=np.array("[" * 100_000))),
      "not a btlang trajectory log"),
+    (lambda tmp, good: rewritten(tmp, good, lambda a: a["poses"].__setitem__((3, 0, 0), np.nan)),
+     "poses holds values that are not finite"),
+    (lambda tmp, good: rewritten(tmp, good, lambda a: a["status"].__setitem__((0, 1), 99)),
+     "status holds values other than 0, 1, 2"),
+    (lambda tmp, good: rewritten(tmp, good, lambda a: a["acting"].__setitem__((0, 0), -500)),
+     "acting holds node indices outside -1..32767"),
+    (lambda tmp, good: rewritten(tmp, good, lambda a: a.update(meta=np.array('{"tree": 5}'))),
+     "its meta's tree is not text"),
+    (lambda tmp, good: rewritten(tmp, good, lambda a: a.update(meta=np.array('{"dt": -1}'))),
+     "its meta's dt is not a positive number"),
+    (lambda tmp, good: rewritten(tmp, good, lambda a: a.update(meta=np.array('{"robot_radius": "x"}'))),
+     "its meta's robot_radius is not a positive number"),
+    (lambda tmp, good: rewritten(tmp, good, lambda a: a.update(meta=np.array("[1]"))),
+     "its meta is not a JSON object"),
+    (lambda tmp, good: forged_header(tmp, good), "poses declares 2640000000000 bytes, more than"),
 ])
 def test_a_damaged_log_is_a_clear_error(tmp_path, good, make, words):
     path = make(tmp_path, good)

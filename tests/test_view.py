@@ -75,7 +75,7 @@ def test_the_page_embeds_the_log_exactly_and_names_its_tree(sim_log, tmp_path):
 def test_the_page_is_self_contained_and_a_hostile_meta_cannot_inject_markup(sim_log, tmp_path):
     log = TrajectoryLog.load(str(sim_log))
     log.meta["tree"] = '(sel avoiding) </script><script>alert(1)</script>'
-    log.meta["dt"] = "fast"  # not a number: the page falls back to the built-in control step
+    # (a meta dt that is not a positive number is refused on loading: tests/test_trajlog_damage.py)
     hostile = tmp_path / "hostile.npz"
     log.save(hostile)
     html = write_page([str(hostile)], tmp_path / "r.html")
