@@ -207,3 +207,21 @@ def test_a_migrant_recorded_before_its_source_island_gets_its_real_heritage(tmp_
     store.record_generation(0, 1, pop0, pop0[0].id, migrants_in=[heard])  # heard again: unchanged
     assert store.individual(source.id)["operator"] == "crossover"
     store.close()
+
+
+def test_opening_what_is_not_a_run_store_leaves_it_as_it_was(tmp_path):
+    import sqlite3
+
+    empty, other = tmp_path / "empty", tmp_path / "other"
+    for d in (empty, other):
+        d.mkdir()
+    (empty / "run.sqlite").write_bytes(b"")
+    with sqlite3.connect(other / "run.sqlite") as db:  # another program's database, rollback journal
+        db.execute("CREATE TABLE notes (x)")
+    db.close()
+    before = {d: (d / "run.sqlite").read_bytes() for d in (empty, other)}
+    for d, words in ((empty, "not an SQLite database"), (other, "no such table: schema_version")):
+        with pytest.raises(StoreError, match=words):
+            RunStore.open(d)
+        assert (d / "run.sqlite").read_bytes() == before[d]  # not switched to WAL, not made a database
+        assert sorted(p.name for p in d.iterdir()) == ["run.sqlite"]  # no -wal, no -shm

@@ -36,6 +36,7 @@ DB_NAME = "run.sqlite"
 LOGS_DIR = "logs"
 SCHEMA_VERSION = 2  # 2: + fresh_evaluations (a version-1 store is migrated on open)
 REMOTE_OPERATOR = "remote"  # an individual known here only as a migrant heard from another island
+SQLITE_MAGIC = b"SQLite format 3\x00"  # the first 16 bytes of every SQLite database file
 BUSY_TIMEOUT_MS = 10_000  # readers (btc runs) may overlap a writer
 
 SCHEMA = """
@@ -252,14 +253,21 @@ class RunStore:
     # ---- opening -------------------------------------------------------------------------
 
     @staticmethod
-    def _connect(path: Path) -> sqlite3.Connection:
+    def _connect(path: Path, journal: bool = True) -> sqlite3.Connection:
+        """A connection to the store in ``path``; ``journal``: switch it to WAL (what writing
+        needs), which changes the file, so ``open`` does it only once the file is a run store."""
         conn = sqlite3.connect(str(path), isolation_level=None, check_same_thread=False)
         conn.row_factory = sqlite3.Row
         conn.execute(f"PRAGMA busy_timeout = {BUSY_TIMEOUT_MS}")
+        if journal:
+            RunStore._journal(conn)
+        return conn
+
+    @staticmethod
+    def _journal(conn: sqlite3.Connection) -> None:
         conn.execute("PRAGMA journal_mode = WAL")
         conn.execute("PRAGMA synchronous = NORMAL")
         conn.execute("PRAGMA foreign_keys = ON")
-        return conn
 
     @classmethod
     def create(cls, directory: str | os.PathLike[str], config: dict) -> RunStore:
@@ -303,7 +311,14 @@ class RunStore:
         if not path.is_file():
             raise StoreError(f"{directory}: no run store here (expected {path})")
         try:
-            conn = cls._connect(path)
+            with open(path, "rb") as f:
+                head = f.read(len(SQLITE_MAGIC))
+        except OSError as e:
+            raise StoreError(f"{path}: cannot read: {e.strerror}") from None
+        if head != SQLITE_MAGIC:  # an empty or foreign file: SQLite would make it a database
+            raise StoreError(f"{path}: not a readable run store: not an SQLite database")
+        try:
+            conn = cls._connect(path, journal=False)
             row = conn.execute("SELECT version FROM schema_version").fetchone()
         except sqlite3.DatabaseError as e:
             raise StoreError(f"{path}: not a readable run store: {e}") from None
@@ -321,6 +336,7 @@ class RunStore:
         if problem:
             conn.close()
             raise StoreError(f"{path}: damaged run store: {problem}")
+        cls._journal(conn)
         return cls(path.parent, conn)
 
     @staticmethod
