@@ -156,3 +156,13 @@ def test_a_full_device_or_a_closed_stream_is_one_line_not_a_traceback(tmp_path):
     assert btc_shell("btc check - <&-", tmp_path) == (
         1, "<stdin>: error: cannot read standard input: it is closed\n")
     assert btc_shell("btc check - < t.bt", tmp_path)[0] == 0
+
+
+def test_an_empty_output_path_is_bad_usage_not_standard_output(tmp_path, capsys):
+    src = tmp_path / "tree.bt"
+    src.write_text(TREE)
+    for argv, flag in ((["reduce", str(src), "-o", ""], "--output"),
+                       (["sim", str(src), "--log", "", "--sims", "1"], "--log")):
+        code, out, err = run(capsys, *argv)
+        assert (code, out) == (2, "")
+        assert err == f"btc {argv[0]}: error: {flag} needs a path, not an empty one\n"

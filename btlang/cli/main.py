@@ -69,12 +69,21 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, object]]:
     return parser, modules
 
 
+# options that name a file to write or read (a command's own dest names)
+PATH_OPTIONS = ("output", "out", "log", "json", "csv", "model", "resume")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser, modules = build_parser()
     args = parser.parse_args(argv)
     if not args.command:
         parser.print_help()
         return 2
+    for dest in PATH_OPTIONS:  # an empty path is no path: "-o ''" never means standard output
+        if getattr(args, dest, None) == "":
+            print(f"btc {args.command}: error: --{dest.replace('_', '-')} needs a path, not an empty one",
+                  file=sys.stderr)
+            return 2
     if sys.stdout is None or sys.stderr is None:  # started with a standard stream closed (>&-)
         if sys.stderr is not None:
             print(f"btc {args.command}: error: standard output is closed", file=sys.stderr)
