@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 from btlang.nodes import NODES, NodeKind
 
@@ -237,8 +238,10 @@ class FlatNode:
     children: tuple[int, ...]
 
 
+@lru_cache(maxsize=16)
 def flatten(tree: Node) -> tuple[FlatNode, ...]:
-    """The tree in preorder, each entry naming its children by preorder index."""
+    """The tree in preorder, each entry naming its children by preorder index (remembered for the
+    last few trees: the explainer and the outline ask for the same tree's node after node)."""
     out: list[FlatNode | None] = []
 
     def walk(n: Node) -> int:

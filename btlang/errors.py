@@ -43,7 +43,8 @@ class ParseError(BtlangError):
         return self.pos - (self.source.rfind("\n", 0, self.pos) + 1) + 1
 
     def __str__(self) -> str:
-        return f"{self.filename}:{self.line}:{self.column}: error: {self.message}"
+        name = self.filename.replace("\n", "\\n")  # one line, whatever the file is called
+        return f"{name}:{self.line}:{self.column}: error: {self.message}"
 
 
 class UsageError(BtlangError):

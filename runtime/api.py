@@ -45,8 +45,10 @@ def simulate(
     backend: str = "bytecode",
     arch: str = "cpu",
     robot_slots: int | None = None,
+    done: Callable[[int], None] | None = None,
 ) -> EvalResult:
-    """Run ``tree`` on every robot in ``sims`` scenarios (ids 0..sims-1) of ``config``'s world.
+    """Run ``tree`` on every robot in ``sims`` scenarios (ids 0..sims-1) of ``config``'s world,
+    ``MAX_BATCH`` at a time (``done(n)``, if given, is told of each batch's ``n`` as it ends).
 
     ``robot_slots`` (at least ``config.robots``): run it in the module built for every swarm size up
     to that many robots, which calls for other sizes share (``btc scale``); the same results."""
@@ -56,6 +58,8 @@ def simulate(
     for first in range(0, sims, batch):
         ids = np.arange(first, min(first + batch, sims))
         parts.append(sim.evaluate([tree], np.zeros(len(ids), np.int64), ids, seed, robots=config.robots))
+        if done is not None:
+            done(len(ids))
     if len(parts) == 1:
         return parts[0]
     return EvalResult(np.concatenate([p.sum_dx for p in parts]), np.concatenate([p.f_raw for p in parts]),

@@ -312,6 +312,9 @@ def test_tick_prob_depends_on_seed_and_tick(tmp_path, capsys):
     assert {"status S", "status F"} <= {line.split("  ")[1] for line in a.splitlines()}
 
 
+NOT_SENSORS = "--sensors: expected a JSON object or list, or a .json file"
+
+
 @pytest.mark.parametrize(
     ("sensors", "message"),
     [
@@ -331,12 +334,21 @@ def test_tick_prob_depends_on_seed_and_tick(tmp_path, capsys):
         ('{"blue": [1, 0]}', "--sensors: 'blue' must be a list of 3 flags (true/false or 1/0), found [1, 0]"),
         ("[]", "--sensors: the list of ticks is empty"),
         ("[3]", "--sensors entry 0: expected a JSON object of sensor values, found 3"),
-        ("nofile.json", "--sensors: expected a JSON object or list, or a .json file; found 'nofile.json'"),
+        ("nofile.json", f"{NOT_SENSORS}; no such file 'nofile.json'"),
+        ("sensors", f"{NOT_SENSORS}; found 'sensors'"),
     ],
 )
 def test_tick_bad_sensors_exit_1(tmp_path, capsys, sensors, message):
     p = write(tmp_path, "t.bt", FORWARD)
     assert run(capsys, "tick", p, "--sensors", sensors) == (1, "", f"btc tick: error: {message}\n")
+
+
+def test_tick_sensors_directory_exit_1(tmp_path, capsys):
+    p = write(tmp_path, "t.bt", FORWARD)
+    d = tmp_path / "readings.json"
+    d.mkdir()
+    assert run(capsys, "tick", p, "--sensors", str(d)) == (
+        1, "", f"btc tick: error: {NOT_SENSORS}; '{d}' is a directory\n")
 
 
 def test_tick_bad_usage(tmp_path, capsys):
@@ -369,6 +381,14 @@ def test_control_characters_in_a_message_are_escaped(tmp_path, capsys):
     code, out, err = run(capsys, "check", p)
     assert (code, out) == (1, "")
     assert err == f"{p}:1:6: error: malformed token 'bfr\\x1b[31mont'\n"
+
+
+def test_a_parse_error_in_a_file_whose_name_holds_a_newline_is_one_line(tmp_path, capsys):
+    p = write(tmp_path, "two\nlines.bt", b"(seq bfront")
+    code, out, err = run(capsys, "check", p)
+    assert (code, out) == (1, "")
+    assert err == (f"{tmp_path}/two\\nlines.bt:1:12: error: expected ')' to close '(' at 1:1, "
+                   "found end of file\n")
 
 
 @pytest.mark.parametrize("newline", ["\r\n", "\r"])

@@ -104,7 +104,9 @@ def test_many_simulations_run_in_batches_with_the_same_results(monkeypatch):
     whole = api.simulate(tree, SimConfig(seconds=2), sims=20, seed=3)
     counts = api.tick_counts(tree, SimConfig(seconds=2), sims=20, seed=3)
     monkeypatch.setattr(api, "MAX_BATCH", 8)
-    batched = api.simulate(tree, SimConfig(seconds=2), sims=20, seed=3)
+    told: list[int] = []  # what btc sim's progress bar hears: each batch as it ends
+    batched = api.simulate(tree, SimConfig(seconds=2), sims=20, seed=3, done=told.append)
+    assert told == [8, 8, 4]
     assert np.array_equal(batched.f_raw, whole.f_raw) and np.array_equal(batched.sum_dx, whole.sum_dx)
     assert len(batched.f_raw) == 20
     assert np.array_equal(api.tick_counts(tree, SimConfig(seconds=2), sims=20, seed=3), counts)

@@ -8,7 +8,8 @@ of f_raw over K simulations (scenario ids 0..K-1); ``--json`` prints
 (``fitness_std``: population std, ddof 0; ``fitness_ci95``: the 95% half-width of the mean,
 t975(K-1)·s/sqrt(K) with the sample std s, ``btlang.stats``; null for one sim); ``--log PATH``
 writes the trajectory log (.npz) of the first simulation. ``--model FILE`` overrides the
-robot, arena, controller and physics numbers (``runtime.config.load_model``).
+robot, arena, controller and physics numbers (``runtime.config.load_model``). On a terminal,
+standard error shows a progress bar (batches of ``runtime.api.MAX_BATCH`` simulations).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import math
 
 import numpy as np
 
+from btlang.analysis.progress import progress
 from btlang.cli.arguments import duration, positive_int, seed
 from btlang.errors import BtlangError, UsageError
 from btlang.outputs import check_writable, guard_output
@@ -94,7 +96,9 @@ def run(args: argparse.Namespace) -> int:
 
     world = SimConfig(robots=args.robots, seconds=args.seconds, profile=args.profile,
                       start=args.start).with_model(model)
-    res = api.simulate(tree, world, sims=args.sims, seed=args.seed, backend=args.backend, arch=args.arch)
+    with progress(args.sims, "simulations") as advance:  # a bar on a terminal, batch by batch
+        res = api.simulate(tree, world, sims=args.sims, seed=args.seed, backend=args.backend, arch=args.arch,
+                           done=advance)
     fitness = [float(x) for x in res.f_raw]
     ci95 = mean_ci95(fitness)[2]
     out = {

@@ -36,7 +36,13 @@ def read_sensors(text: str) -> list[Sensors]:
     stripped = text.lstrip()
     if not stripped.startswith(("{", "[")):
         if not os.path.isfile(text):
-            raise BtlangError(f"--sensors: expected a JSON object or list, or a .json file; found '{text}'")
+            if os.path.isdir(text):
+                what = f"'{text}' is a directory"
+            elif text.endswith(".json") or os.sep in text:
+                what = f"no such file '{text}'"
+            else:
+                what = f"found '{text}'"
+            raise BtlangError(f"--sensors: expected a JSON object or list, or a .json file; {what}")
         try:
             with open(text, encoding="utf-8") as f:
                 stripped = f.read()
