@@ -79,6 +79,9 @@ class PhysicsProfile:
     # The most acceleration one robot's drive gives the frisbee (m/s^2); a push needing more stalls the
     # robot. 0: unlimited (the robot's commanded motion always wins).
     push_accel: float = 0.0
+    # A further fraction of a control step of compass and range-and-bearing latency (0..1): they read
+    # (1 - f) of the reading `latency` steps ago and f of the one before (vup renormalised).
+    latency_fraction: float = 0.0
 
     @property
     def random_ranges(self) -> tuple[tuple[float, float], ...]:
@@ -284,6 +287,7 @@ _FLOAT_RANGES: dict[str, tuple[float, float, bool]] = {
     "robot_friction": (0.0, 5.0, True),
     "mass_ratio": (0.0, 1e3, False),
     "push_accel": (0.0, 1e3, True),
+    "latency_fraction": (0.0, 1.0, True),
     "wheel_noise": (0.0, 1.0, True),
     "ir_noise": (0.0, 1.0, True),
     "compass_noise": (0.0, 180.0, True),

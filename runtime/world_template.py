@@ -81,6 +81,7 @@ COMPASS_NOISE = 0.0175
 RAB_NOISE = 0.035
 LATENCY = 1  # control steps by which compass and range-and-bearing lag
 CAMERA_LATENCY = 1  # control steps by which the camera lags
+LATENCY_FRACTION = 0.0  # a further fraction of a step of compass and R&B latency (interpolated)
 LAG_SLOTS = 2  # max(LATENCY, CAMERA_LATENCY) + 1: the sensor history ring
 RANDOMISE = 0  # 1: draw friction, floor friction, wheel noise and latency per scenario (domain)
 RANDOM_RANGES = ((0.67, 1.5), (0.5, 2.0), (0.5, 1.5))  # scale factors of MU_DISC, FLOOR_DECEL, WHEEL_NOISE
@@ -428,6 +429,13 @@ def sense(s, i, seed, tick):
     if domain[s][3] > 0.5:
         bits = lag_blue[s, i, (n - ti.min(CAMERA_LATENCY, n)) % LAG_SLOTS]
         late = lag_sens[s, i, (n - ti.min(LATENCY, n)) % LAG_SLOTS]
+        if ti.static(LATENCY_FRACTION > 0):
+            older = lag_sens[s, i, (n - ti.min(LATENCY + 1, n)) % LAG_SLOTS]
+            late = (1.0 - LATENCY_FRACTION) * late + LATENCY_FRACTION * older
+            ln = ti.sqrt(late[0] * late[0] + late[1] * late[1])
+            if ln > 1e-6:
+                late[0] /= ln
+                late[1] /= ln
         vup = vec2(late[0], late[1])
         vattr = vec2(late[2], late[3])
     blue[s, i] = bits
