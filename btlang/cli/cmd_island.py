@@ -165,6 +165,9 @@ def _start(args: argparse.Namespace, index: int) -> tuple[Evolution, RunStore, P
         raise UsageError("--island must be 0 or more")
     if args.pace is not None and args.pace < 0:
         raise UsageError("--pace must be 0 or more seconds")
+    if args.restart_every:  # a process's islands restart in turn; alone, all would restart together
+        raise UsageError("--restart-every takes turns among one process's islands; btc island runs one "
+                         "(use btc evolve --islands N)")
     config = _config(args, index)
     out = Path(args.out) if args.out else Path("runs") / datetime.now().strftime("island-%Y%m%d-%H%M%S")
     directory = island_dir(out, index)

@@ -83,6 +83,11 @@ def add_population_options(p: argparse.ArgumentParser, per: str = "") -> None:
                    help=f"the last SHARE of the generations (0.1: the last tenth, rounded down) breed "
                         f"nothing: each island's elite shares their simulations, pop/elite evaluations "
                         f"each per generation; 0: off (default {d.final_race:g})")
+    p.add_argument("--restart-every", type=int, metavar="P",
+                   help=f"every P generations one island in turn restarts from random trees and takes no "
+                        f"migrants for --restart-quarantine generations; 0: off (default {d.restart_every})")
+    p.add_argument("--restart-quarantine", type=int, metavar="Q",
+                   help=f"generations a restarted island takes no migrants (default {d.restart_quarantine})")
     p.add_argument("--seconds", type=duration, help=f"simulated seconds per evaluation (default {d.seconds})")
     p.add_argument("--robots", type=int, help=f"robots per swarm (default {d.robots})")
     p.add_argument("--seed", type=int, help=f"run seed, shared by all islands of a run (default {d.seed})")
@@ -104,7 +109,7 @@ RACE_NOTE = "  final race (the elite only; population mean: the elite's)"
 # The options of add_population_options that a resumed run keeps from its checkpoint.
 KEPT_ON_RESUME = ("pop", "elite", "migrants", "seconds", "robots", "seed", "profile", "backend", "arch",
                   "model", "ea", "evaluations", "crn", "start", "p_replace", "p_crossover", "p_mutant",
-                  "fittest_min_evals", "rank", "final_race")
+                  "fittest_min_evals", "rank", "final_race", "restart_every", "restart_quarantine")
 
 
 def refuse_changes_on_resume(args: argparse.Namespace, also: tuple[str, ...] = ()) -> None:
@@ -153,7 +158,8 @@ def population_overrides(args: argparse.Namespace) -> dict:
     return dict(
         evaluations=args.evaluations, crn=args.crn, start=args.start, p_replace=args.p_replace,
         p_crossover=args.p_crossover, p_mutant=args.p_mutant, fittest_min_evals=args.fittest_min_evals,
-        rank=args.rank, final_race=args.final_race,
+        rank=args.rank, final_race=args.final_race, restart_every=args.restart_every,
+        restart_quarantine=args.restart_quarantine,
         pop=pop, elite=elite, migrants=migrants, generations=args.generations, minutes=args.minutes,
         seconds=args.seconds, robots=args.robots, seed=args.seed, profile=args.profile,
         backend=args.backend, arch=args.arch, model=model,

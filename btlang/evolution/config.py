@@ -114,6 +114,13 @@ class EAConfig:
     # and the fresh step's candidates rest on more than luck. 0: off (the paper's: it breeds to
     # the last generation).
     final_race: float = 0.0
+    # Island restarts: every restart_every generations one of this process's islands, in turn
+    # (island_offset first), throws its population away for a new random one and takes no
+    # migrants for restart_quarantine generations, so that what it finds grows apart from what
+    # the others have converged on. Only restarts that end their quarantine before the final
+    # race happen. 0: off (the paper's).
+    restart_every: int = 0
+    restart_quarantine: int = 10
     robots: int = 9
     seconds: float = 60.0  # simulated time per evaluation
     profile: str = "fast"
@@ -176,6 +183,9 @@ class EAConfig:
             (self.fittest_min_evals >= 1, "fittest_min_evals must be at least 1"),
             (self.rank in RANKINGS, f"rank must be one of {', '.join(RANKINGS)}"),
             (0.0 <= self.final_race < 1.0, "final_race must be a share of the generations in [0, 1)"),
+            (0 <= self.restart_every <= MAX_GENERATIONS, f"restart_every must be 0..{MAX_GENERATIONS}"),
+            (0 <= self.restart_quarantine <= MAX_GENERATIONS,
+             f"restart_quarantine must be 0..{MAX_GENERATIONS}"),
         ]
         for p in ("p_replace", "p_crossover", "p_mutparam", "p_mutpoint", "p_mutsubtree", "p_mutant"):
             checks.append((0.0 <= getattr(self, p) <= 1.0, f"{p} must be in [0, 1]"))
@@ -198,6 +208,25 @@ class EAConfig:
         """Whether ``generation`` is one of the final race's (the last ``race_generations``)."""
         n = self.race_generations
         return n > 0 and generation >= self.total_generations - n
+
+    def restarts(self, island: int, generation: int) -> bool:
+        """Whether ``island`` starts ``generation`` with a new random population (``restart_every``:
+        at generations P, 2P, ... the islands in turn, while the quarantine ends before the race)."""
+        p, local = self.restart_every, island - self.island_offset
+        if p <= 0 or generation <= 0 or generation % p or not 0 <= local < self.islands:
+            return False
+        race_start = self.total_generations - self.race_generations
+        return ((generation // p - 1) % self.islands == local and generation < race_start
+                and generation + self.restart_quarantine <= race_start)
+
+    def quarantined(self, island: int, generation: int) -> bool:
+        """Whether ``island`` takes no migrants in ``generation`` (a restart's quarantine)."""
+        p = self.restart_every
+        if p <= 0:
+            return False
+        last = generation - generation % p  # the latest restart generation at or before this one
+        oldest = max(generation - self.restart_quarantine, 0)  # restarts after this one still quarantine
+        return any(self.restarts(island, g) for g in range(last, oldest, -p))
 
     @property
     def total_generations(self) -> int:

@@ -17,7 +17,9 @@ A generation of an island:
    two elite parents from the modified tournament, else with ``p_mutant`` a subtree mutant
    of one, else a random tree; then parameter, point and subtree mutation. With the paper's
    numbers 64 + 0.75*192 = 208 of 256 (81%) are unchanged and are re-evaluated next generation
-   (the default EA: only the 64 elite).
+   (the default EA: only the 64 elite). With ``EAConfig.restart_every`` an island whose turn it is
+   (``EAConfig.restarts``) breeds nothing and starts the next generation from random trees instead,
+   and takes no migrants while ``EAConfig.quarantined``.
 
 ``step(evaluate, transport)`` runs all four for a stand-alone island; the in-process driver
 (``btlang.evolution.run``) calls the parts itself so that every island's evaluations go into
@@ -200,6 +202,8 @@ class Island:
     # --- 3. migration ---------------------------------------------------------------------
     def migrate(self) -> list:
         """Replace the least fit with the fittest heard individuals; returns the Migrants used."""
+        if self.config.quarantined(self.index, self.generation):
+            return []
         latest: dict[int, Any] = {}
         for source in sorted(self.heard):
             for m in self.heard[source]:
@@ -241,6 +245,10 @@ class Island:
         cfg, rng = self.config, self.rng
         old = self.population
         self._previous_ids = {ind.id for ind in old}
+        if cfg.restarts(self.index, self.generation + 1):  # a restart: a new random population
+            self.generation += 1
+            self.initialise()
+            return
         if not cfg.racing(self.generation + 1):  # in the final race nothing new is bred
             elite = old[: cfg.elite]
             new = list(elite)
