@@ -13,7 +13,6 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass, field
-from functools import lru_cache
 
 from btlang.nodes import NODES, NodeKind
 
@@ -238,10 +237,25 @@ class FlatNode:
     children: tuple[int, ...]
 
 
-@lru_cache(maxsize=16)
+_FLAT_CACHE: dict[int, tuple[Node, tuple[FlatNode, ...]]] = {}  # id(tree) -> (tree, its flattening)
+_FLAT_CACHE_SIZE = 16
+
+
 def flatten(tree: Node) -> tuple[FlatNode, ...]:
-    """The tree in preorder, each entry naming its children by preorder index (remembered for the
-    last few trees: the explainer and the outline ask for the same tree's node after node)."""
+    """The tree in preorder, each entry naming its children by preorder index. Remembered for the
+    last few tree objects (by identity: equal trees may differ, as 0.0 and -0.0 do), since the
+    explainer and the outline ask for the same tree's nodes one after another."""
+    hit = _FLAT_CACHE.get(id(tree))
+    if hit is not None and hit[0] is tree:
+        return hit[1]
+    flat = _flatten(tree)
+    if len(_FLAT_CACHE) >= _FLAT_CACHE_SIZE:
+        del _FLAT_CACHE[next(iter(_FLAT_CACHE))]  # the oldest entry
+    _FLAT_CACHE[id(tree)] = (tree, flat)
+    return flat
+
+
+def _flatten(tree: Node) -> tuple[FlatNode, ...]:
     out: list[FlatNode | None] = []
 
     def walk(n: Node) -> int:

@@ -83,3 +83,16 @@ def test_nth_path_numbers_leaves_and_inner_nodes_in_preorder(tree):
     inner = [p for p, n in paths if n.children]
     assert [nth_path(tree, k, leaf=True) for k in range(len(leaves))] == leaves
     assert [nth_path(tree, k, leaf=False) for k in range(len(inner))] == inner
+
+
+def test_flatten_answers_for_the_tree_it_is_given_not_an_equal_one():
+    """flatten remembers recent trees; equal trees can still differ (0.0 == -0.0), so each tree
+    gets its own nodes back."""
+    from btlang.ast import flatten
+    from btlang.parser import parse
+
+    plus, minus = parse("(movcv vgoal 1 0)"), parse("(movcv vgoal 1 -0)")
+    assert plus == minus  # why a cache keyed by equality would be wrong
+    for _ in range(2):
+        assert flatten(plus)[0].node is plus and flatten(minus)[0].node is minus
+    assert str(flatten(minus)[0].node.args[2]) == "-0.0"

@@ -44,7 +44,7 @@ def schedule(cfg: EAConfig) -> dict[int, list[int]]:
 
 
 @settings(max_examples=80, deadline=None)
-@given(st.integers(1, 5), st.integers(0, 3), st.integers(1, 12), st.integers(0, 15), st.integers(1, 60),
+@given(st.integers(2, 5), st.integers(0, 3), st.integers(1, 12), st.integers(0, 15), st.integers(1, 60),
        st.sampled_from([0.0, 0.1, 0.3]))
 def test_islands_restart_in_turn_and_never_into_the_race(islands, offset, every, quarantine, generations,
                                                           race):
@@ -53,8 +53,6 @@ def test_islands_restart_in_turn_and_never_into_the_race(islands, offset, every,
     want = schedule(cfg)
     for island, gens in want.items():
         assert [g for g in range(generations + every) if cfg.restarts(island, g)] == gens
-        quarantined = {q for g in gens for q in range(g, g + quarantine)}
-        assert {g for g in range(generations + every) if cfg.quarantined(island, g)} == quarantined
     assert not any(cfg.restarts(offset + islands, g) for g in range(generations))  # not this process's
 
 
@@ -62,7 +60,7 @@ def test_off_by_default_in_both_eas():
     for name in ("paper", "default"):
         cfg = EAConfig.preset(name, generations=50)
         assert cfg.restart_every == 0
-        assert not any(cfg.restarts(i, g) or cfg.quarantined(i, g) for i in range(9) for g in range(50))
+        assert not any(cfg.restarts(i, g) for i in range(9) for g in range(50))
 
 
 def test_a_restarted_island_is_all_new_random_trees_and_takes_no_migrants_in_quarantine():
@@ -74,7 +72,8 @@ def test_a_restarted_island_is_all_new_random_trees_and_takes_no_migrants_in_qua
         before = {isl.index: {ind.id for ind in isl.population} for isl in evo.islands}
         report = evo.step()
         for k, isl in enumerate(evo.islands):
-            if cfg.quarantined(isl.index, generation):
+            mine = [g for g, i in restarted.items() if i == isl.index]
+            if any(g <= generation < g + cfg.restart_quarantine for g in mine):
                 assert report.migrants_in[k] == 0
             if generation + 1 in restarted and restarted[generation + 1] == isl.index:
                 new = isl.population
@@ -96,6 +95,43 @@ def test_quarantine_is_what_keeps_migrants_out():
                 got.append(report.migrants_in[0])
         arrivals[q] = got
     assert arrivals[5] == [0] * 5 and sum(arrivals[0]) > 0
+
+
+def test_the_real_swarm_never_loads_a_restarted_islands_unevaluated_trees():
+    """A restart breeds random trees; until they are evaluated the island offers the fittest of
+    its last evaluation (what the real swarm loads at a swap in that generation)."""
+    cfg = config()
+    evo = Evolution.new(cfg, size_fitness)
+    for _ in range(4):  # generations 0..3; island 0 restarts into generation 4
+        evo.step()
+    isl = evo.islands[0]
+    assert {ind.n_evals for ind in isl.population} == {0}
+    offered = isl.fittest()
+    assert offered.n_evals >= 1 and offered.id not in {ind.id for ind in isl.population}
+    evo.step()  # evaluated: the new population's own fittest again
+    assert isl.fittest() in isl.population and isl.fittest().n_evals >= 1
+
+
+def test_a_longer_resume_does_not_quarantine_an_island_after_the_fact(tmp_path):
+    """The quarantine is what the island recorded when it restarted, not a schedule recomputed for
+    the resumed run's length: island 0's turn at generation 16 was skipped (16 + 5 > 18, where the
+    race started), and the longer resumed run (its race from 27) does not make it one."""
+    cfg = config(generations=20)
+    part = Evolution.new(cfg, size_fitness, out_dir=tmp_path)
+    for _ in range(17):
+        part.step()
+    part.checkpoint()
+    assert part.islands[1].quarantine_end == 8 + 5 and part.islands[0].quarantine_end == 4 + 5
+    rest = Evolution.resume(tmp_path, size_fitness, generations=30)
+    assert rest.config.restarts(0, 16)  # what the longer run's schedule now says about the past
+    got = rest.step()  # generation 17: no island is in quarantine, so migrants arrive as usual
+    assert [isl.quarantine_end for isl in rest.islands] == [9, 13, 17]
+    assert got.migrants_in[0] > 0
+
+
+def test_restarts_need_two_islands():
+    with pytest.raises(BtlangError, match=r"^bad evolution setting: restart_every needs two islands or more"):
+        config(islands=1)
 
 
 def test_a_run_with_restarts_resumes_exactly(tmp_path):
@@ -131,6 +167,17 @@ def test_restarts_from_the_command_line_and_kept_on_resume():
     cfg = cmd_evolve._config(parser.parse_args(["--restart-every", "9", "--restart-quarantine", "3"]))
     assert (cfg.restart_every, cfg.restart_quarantine) == (9, 3)
     assert {"restart_every", "restart_quarantine"} <= set(KEPT_ON_RESUME)
+
+
+def test_resume_refuses_to_change_restarts(tmp_path, capsys):
+    from btlang.cli.main import main
+
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "run.sqlite").write_bytes(b"")  # never read: the flag is refused first
+    assert main(["evolve", "--resume", str(out), "--restart-every", "3"]) == 2
+    assert capsys.readouterr().err == ("btc evolve: error: --resume keeps the run's settings; cannot change "
+                                       "--restart-every\n")
 
 
 def test_btc_island_refuses_restarts_it_could_not_take_in_turn(tmp_path, capsys):

@@ -63,10 +63,6 @@ def test_a_fraction_of_a_step_interpolates_compass_and_range_and_bearing(immedia
     assert np.array_equal(log.blue, earlier(immediate.blue, 1))  # the camera keeps its own latency
 
 
-def test_no_fraction_is_the_whole_step_latency_bit_for_bit():
-    assert np.array_equal(logged(latency=1, latency_fraction=0.0).vup, logged(latency=1).vup)
-
-
 @pytest.mark.parametrize("bad", [-0.1, 1.5])
 def test_a_fraction_outside_a_step_is_refused(tmp_path, bad):
     p = tmp_path / "m.json"

@@ -165,7 +165,7 @@ def _start(args: argparse.Namespace, index: int) -> tuple[Evolution, RunStore, P
         raise UsageError("--island must be 0 or more")
     if args.pace is not None and args.pace < 0:
         raise UsageError("--pace must be 0 or more seconds")
-    if args.restart_every:  # a process's islands restart in turn; alone, all would restart together
+    if args.restart_every is not None and args.restart_every > 0:  # restarts take turns in a process
         raise UsageError("--restart-every takes turns among one process's islands; btc island runs one "
                          "(use btc evolve --islands N)")
     config = _config(args, index)

@@ -8,8 +8,8 @@ of f_raw over K simulations (scenario ids 0..K-1); ``--json`` prints
 (``fitness_std``: population std, ddof 0; ``fitness_ci95``: the 95% half-width of the mean,
 t975(K-1)·s/sqrt(K) with the sample std s, ``btlang.stats``; null for one sim); ``--log PATH``
 writes the trajectory log (.npz) of the first simulation. ``--model FILE`` overrides the
-robot, arena, controller and physics numbers (``runtime.config.load_model``). On a terminal,
-standard error shows a progress bar (batches of ``runtime.api.MAX_BATCH`` simulations).
+robot, arena, controller and physics numbers (``runtime.config.load_model``). Beyond one batch of
+``runtime.api.MAX_BATCH`` simulations, standard error shows a progress bar on a terminal.
 """
 
 from __future__ import annotations
@@ -96,7 +96,8 @@ def run(args: argparse.Namespace) -> int:
 
     world = SimConfig(robots=args.robots, seconds=args.seconds, profile=args.profile,
                       start=args.start).with_model(model)
-    with progress(args.sims, "simulations") as advance:  # a bar on a terminal, batch by batch
+    batches = args.sims > api.MAX_BATCH  # a bar (on a terminal) moves batch by batch: only for several
+    with progress(args.sims, "simulations", enabled=None if batches else False) as advance:
         res = api.simulate(tree, world, sims=args.sims, seed=args.seed, backend=args.backend, arch=args.arch,
                            done=advance)
     fitness = [float(x) for x in res.f_raw]

@@ -118,7 +118,7 @@ class EAConfig:
     # (island_offset first), throws its population away for a new random one and takes no
     # migrants for restart_quarantine generations, so that what it finds grows apart from what
     # the others have converged on. Only restarts that end their quarantine before the final
-    # race happen. 0: off (the paper's).
+    # race happen; they need two islands or more. 0: off (the paper's).
     restart_every: int = 0
     restart_quarantine: int = 10
     robots: int = 9
@@ -186,6 +186,8 @@ class EAConfig:
             (0 <= self.restart_every <= MAX_GENERATIONS, f"restart_every must be 0..{MAX_GENERATIONS}"),
             (0 <= self.restart_quarantine <= MAX_GENERATIONS,
              f"restart_quarantine must be 0..{MAX_GENERATIONS}"),
+            (self.restart_every == 0 or self.islands >= 2,
+             "restart_every needs two islands or more (one restarts while the others keep what they found)"),
         ]
         for p in ("p_replace", "p_crossover", "p_mutparam", "p_mutpoint", "p_mutsubtree", "p_mutant"):
             checks.append((0.0 <= getattr(self, p) <= 1.0, f"{p} must be in [0, 1]"))
@@ -218,15 +220,6 @@ class EAConfig:
         race_start = self.total_generations - self.race_generations
         return ((generation // p - 1) % self.islands == local and generation < race_start
                 and generation + self.restart_quarantine <= race_start)
-
-    def quarantined(self, island: int, generation: int) -> bool:
-        """Whether ``island`` takes no migrants in ``generation`` (a restart's quarantine)."""
-        p = self.restart_every
-        if p <= 0:
-            return False
-        last = generation - generation % p  # the latest restart generation at or before this one
-        oldest = max(generation - self.restart_quarantine, 0)  # restarts after this one still quarantine
-        return any(self.restarts(island, g) for g in range(last, oldest, -p))
 
     @property
     def total_generations(self) -> int:

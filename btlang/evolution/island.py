@@ -19,7 +19,7 @@ A generation of an island:
    numbers 64 + 0.75*192 = 208 of 256 (81%) are unchanged and are re-evaluated next generation
    (the default EA: only the 64 elite). With ``EAConfig.restart_every`` an island whose turn it is
    (``EAConfig.restarts``) breeds nothing and starts the next generation from random trees instead,
-   and takes no migrants while ``EAConfig.quarantined``.
+   and takes no migrants until ``quarantine_end``.
 
 ``step(evaluate, transport)`` runs all four for a stand-alone island; the in-process driver
 (``btlang.evolution.run``) calls the parts itself so that every island's evaluations go into
@@ -95,6 +95,7 @@ class Island:
         self.population: list[Individual] = []
         self._last_fresh: np.ndarray = np.zeros(0)
         self._evaluated_best: Individual | None = None
+        self.quarantine_end = 0  # after a restart: the first generation that takes migrants again
 
     # --- population -----------------------------------------------------------------
     def initialise(self) -> None:
@@ -150,7 +151,10 @@ class Island:
 
     def fittest(self) -> Individual:
         """The island's fittest (``EAConfig.fittest_min_evals``): the first by mean, or the best
-        95% lower bound among individuals evaluated at least that often."""
+        95% lower bound among individuals evaluated at least that often. An island that has just
+        restarted (nothing in it evaluated yet) offers the fittest of its last evaluation."""
+        if self._evaluated_best is not None and not any(ind.n_evals for ind in self.population):
+            return self._evaluated_best
         return fittest(self.population, self.config.fittest_min_evals, self.config.lcb_z)
 
     # --- 1. evaluation ------------------------------------------------------------------
@@ -202,7 +206,7 @@ class Island:
     # --- 3. migration ---------------------------------------------------------------------
     def migrate(self) -> list:
         """Replace the least fit with the fittest heard individuals; returns the Migrants used."""
-        if self.config.quarantined(self.index, self.generation):
+        if self.generation < self.quarantine_end:  # a restart's quarantine
             return []
         latest: dict[int, Any] = {}
         for source in sorted(self.heard):
@@ -248,6 +252,7 @@ class Island:
         if cfg.restarts(self.index, self.generation + 1):  # a restart: a new random population
             self.generation += 1
             self.initialise()
+            self.quarantine_end = self.generation + cfg.restart_quarantine
             return
         if not cfg.racing(self.generation + 1):  # in the final race nothing new is bred
             elite = old[: cfg.elite]
@@ -308,6 +313,7 @@ class Island:
             "previous_ids": sorted(self._previous_ids),
             "heard": {str(s): [m.to_json() for m in q] for s, q in sorted(self.heard.items())},
             "rejected": dict(sorted(self.rejected.items())),
+            "quarantine_end": self.quarantine_end,
         }
 
     @classmethod
@@ -343,6 +349,10 @@ class Island:
             raise ValueError(f"island {island.index}: {len(island.population)} individuals, "
                              f"for pop {config.pop}")
         island._previous_ids = {int(i) for i in state["previous_ids"]}
+        quarantine_end = state.get("quarantine_end", 0)  # checkpoints before restarts have none
+        if type(quarantine_end) is not int or quarantine_end < 0:
+            raise ValueError(f"island {island.index}: quarantine_end {quarantine_end!r:.30}")
+        island.quarantine_end = quarantine_end
         rejected = state.get("rejected", {})
         if not isinstance(rejected, dict) or any(k not in REJECT_REASONS or type(v) is not int or v < 0
                                                  for k, v in rejected.items()):
