@@ -13,8 +13,11 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass, field
+from typing import Generic, TypeVar
 
 from btlang.nodes import NODES, NodeKind
+
+V = TypeVar("V")
 
 Arg = "Node | str | float | int"
 
@@ -237,21 +240,37 @@ class FlatNode:
     children: tuple[int, ...]
 
 
-_FLAT_CACHE: dict[int, tuple[Node, tuple[FlatNode, ...]]] = {}  # id(tree) -> (tree, its flattening)
-_FLAT_CACHE_SIZE = 16
+class IdentityCache(Generic[V]):
+    """Values computed from nodes, remembered by the node's identity, not by equality (``0.0 ==
+    -0.0``, and trees holding them print and run differently). Each entry holds its node, so the
+    node's id cannot be reused while cached; once ``size`` entries are held it starts again empty.
+    ``get`` answers None for a node not held (so the values cached are never None)."""
+
+    def __init__(self, size: int) -> None:
+        self._entries: dict[int, tuple[Node, V]] = {}
+        self._size = size
+
+    def get(self, node: Node) -> V | None:
+        hit = self._entries.get(id(node))
+        return hit[1] if hit is not None and hit[0] is node else None
+
+    def put(self, node: Node, value: V) -> None:
+        if len(self._entries) >= self._size:
+            self._entries.clear()
+        self._entries[id(node)] = (node, value)
+
+
+_FLAT: IdentityCache[tuple[FlatNode, ...]] = IdentityCache(16)
 
 
 def flatten(tree: Node) -> tuple[FlatNode, ...]:
     """The tree in preorder, each entry naming its children by preorder index. Remembered for the
-    last few tree objects (by identity: equal trees may differ, as 0.0 and -0.0 do), since the
-    explainer and the outline ask for the same tree's nodes one after another."""
-    hit = _FLAT_CACHE.get(id(tree))
-    if hit is not None and hit[0] is tree:
-        return hit[1]
-    flat = _flatten(tree)
-    if len(_FLAT_CACHE) >= _FLAT_CACHE_SIZE:
-        del _FLAT_CACHE[next(iter(_FLAT_CACHE))]  # the oldest entry
-    _FLAT_CACHE[id(tree)] = (tree, flat)
+    last few tree objects (``IdentityCache``), since the explainer and the outline ask for the same
+    tree's nodes one after another."""
+    flat = _FLAT.get(tree)
+    if flat is None:
+        flat = _flatten(tree)
+        _FLAT.put(tree, flat)
     return flat
 
 

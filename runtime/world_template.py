@@ -432,7 +432,7 @@ def sense(s, i, seed, tick):
         if ti.static(LATENCY_FRACTION > 0):
             older = lag_sens[s, i, (n - ti.min(LATENCY + 1, n)) % LAG_SLOTS]
             late = (1.0 - LATENCY_FRACTION) * late + LATENCY_FRACTION * older
-            ln = ti.sqrt(late[0] * late[0] + late[1] * late[1])
+            ln = norm(late[0], late[1])
             if ln > 1e-6:
                 late[0] /= ln
                 late[1] /= ln

@@ -206,10 +206,14 @@ class EAConfig:
         total = self.total_generations
         return min(math.floor(self.final_race * total + 1e-9), max(total - 1, 0))
 
+    @property
+    def race_start(self) -> int:
+        """The first generation of the final race (``total_generations`` when there is none)."""
+        return self.total_generations - self.race_generations
+
     def racing(self, generation: int) -> bool:
         """Whether ``generation`` is one of the final race's (the last ``race_generations``)."""
-        n = self.race_generations
-        return n > 0 and generation >= self.total_generations - n
+        return self.race_generations > 0 and generation >= self.race_start
 
     def restarts(self, island: int, generation: int) -> bool:
         """Whether ``island`` starts ``generation`` with a new random population (``restart_every``:
@@ -217,9 +221,8 @@ class EAConfig:
         p, local = self.restart_every, island - self.island_offset
         if p <= 0 or generation <= 0 or generation % p or not 0 <= local < self.islands:
             return False
-        race_start = self.total_generations - self.race_generations
-        return ((generation // p - 1) % self.islands == local and generation < race_start
-                and generation + self.restart_quarantine <= race_start)
+        return ((generation // p - 1) % self.islands == local and generation < self.race_start
+                and generation + self.restart_quarantine <= self.race_start)
 
     @property
     def total_generations(self) -> int:

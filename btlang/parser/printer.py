@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 
-from btlang.ast import Node, Program
+from btlang.ast import IdentityCache, Node, Program
 
 WIDTH = 88
 
@@ -51,22 +51,16 @@ def _flat(node: Node, names: dict[Node, str]) -> str:
     return _join(node, [_flat(a, names) if isinstance(a, Node) else a for a in node.args])
 
 
-_PLAIN: dict[int, tuple[Node, str]] = {}  # id(node) -> (node, its one-line text)
-_PLAIN_MAX = 1 << 16
+_PLAIN: IdentityCache[str] = IdentityCache(1 << 16)  # node -> its one-line text
 
 
 def _flat_plain(node: Node) -> str:
-    """One-line text without defines, cached by identity: evolution prints every new tree,
-    and most of its subtrees are the very objects of trees printed before. (Not by equality:
-    ``0.0 == -0.0``, and the two print differently.) The entry holds the node, so its id
-    cannot be reused while cached."""
-    hit = _PLAIN.get(id(node))
-    if hit is not None and hit[0] is node:
-        return hit[1]
-    text = _join(node, [_flat_plain(a) if isinstance(a, Node) else a for a in node.args])
-    if len(_PLAIN) >= _PLAIN_MAX:
-        _PLAIN.clear()
-    _PLAIN[id(node)] = (node, text)
+    """One-line text without defines, cached by identity (``IdentityCache``): evolution prints
+    every new tree, and most of its subtrees are the very objects of trees printed before."""
+    text = _PLAIN.get(node)
+    if text is None:
+        text = _join(node, [_flat_plain(a) if isinstance(a, Node) else a for a in node.args])
+        _PLAIN.put(node, text)
     return text
 
 
