@@ -57,10 +57,11 @@ def load_tree(name: str):
     return parse_file(str(ROOT / "examples" / f"{name}.bt")).root
 
 
-def measure(tree, robots: int, runs: int, profile: str, model: dict | None) -> dict:
+def measure(tree, robots: int, runs: int, profile: str, model: dict | None,
+            seed: int = CALIBRATION_SEED) -> dict:
     t0 = time.perf_counter()
     world = SimConfig(robots=robots, seconds=60, profile=profile).with_model(model)
-    res = api.simulate(tree, world, sims=runs, seed=CALIBRATION_SEED)
+    res = api.simulate(tree, world, sims=runs, seed=seed)
     f = np.asarray(res.f_raw, np.float64)
     mean, std, half = mean_ci95(f)
     return {"mean": mean, "std": std, "ci95": half, "n": len(f),
@@ -80,6 +81,8 @@ def main() -> int:
     ap.add_argument("--runs", type=int, default=1000, help="fresh runs per case (default 1000)")
     ap.add_argument("--profile", default="fast")
     ap.add_argument("--model", help="a model file (docs/runtime.md) applied on top of the profile")
+    ap.add_argument("--seed", type=int, default=CALIBRATION_SEED,
+                    help=f"scenario seed (default {CALIBRATION_SEED}; another checks a choice made on it)")
     ap.add_argument("--no-scaling", action="store_true", help="skip the 1..16 robots sweep")
     ap.add_argument("--out", default=str(ROOT / "benchmarks/results/calibration.json"))
     args = ap.parse_args()
@@ -87,7 +90,7 @@ def main() -> int:
     trees = {name: load_tree(name) for name in ("806768", "806768_tuned", "forward")}
     rows, results = [], {}
     for case, name, robots, paper, paper_std, tol in CASES:
-        m = measure(trees[name], robots, args.runs, args.profile, model)
+        m = measure(trees[name], robots, args.runs, args.profile, model, args.seed)
         ok = abs(m["mean"] - paper) <= tol
         results[case] = {**m, "paper": paper, "paper_std": paper_std, "tolerance": tol, "within": ok}
         rows.append((case, paper, paper_std, m, tol, ok))
@@ -98,17 +101,17 @@ def main() -> int:
     scaling = {}
     if not args.no_scaling:
         for n in range(1, 17):
-            m = measure(trees["806768"], n, args.runs, args.profile, model)
+            m = measure(trees["806768"], n, args.runs, args.profile, model, args.seed)
             scaling[n] = {k: m[k] for k in ("mean", "std", "ci95", "n")}
             print(f"  806768, {n} robots: {m['mean']:+.4f}", flush=True)
     conv_model = doubled(args.profile, model)
-    conv = measure(trees["806768"], 9, args.runs, args.profile, conv_model)
+    conv = measure(trees["806768"], 9, args.runs, args.profile, conv_model, args.seed)
     base = results["806768, 9 robots"]
     delta = conv["mean"] - base["mean"]
 
     print()
     print(f"Calibration, {args.runs} fresh 60 s runs per case, profile {args.profile!r}"
-          f"{', model ' + args.model if args.model else ''}, seed {CALIBRATION_SEED}, start random")
+          f"{', model ' + args.model if args.model else ''}, seed {args.seed}, start random")
     print(f"| {'case':<24} | {'paper':>14} | {'btlang mean +- 95% CI':>22} | {'std':>6} | {'within':>8} |")
     print(f"|{'-' * 26}|{'-' * 16}|{'-' * 24}|{'-' * 8}|{'-' * 10}|")
     for case, paper, paper_std, m, tol, ok in rows:
@@ -130,7 +133,7 @@ def main() -> int:
     summary = {
         "machine": machine(), "processor": platform.processor() or platform.platform(),
         "python": platform.python_version(), "runs": args.runs, "profile": args.profile,
-        "model": model, "seed": CALIBRATION_SEED, "cases": results,
+        "model": model, "seed": args.seed, "cases": results,
         "welch_tuned_gt_original": {"t": float(welch.statistic), "p": float(welch.pvalue)},
         "scaling": scaling,
         "convergence": {"doubled_mean": conv["mean"], "delta": delta, "model": conv_model},

@@ -27,13 +27,18 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.common import machine, write_result  # noqa: E402
+from runtime.config import profile  # noqa: E402
 
+_FAST = profile("fast")
+_S, _C = _FAST.substeps, _FAST.contact_iterations
 CASES = [  # (name, physics overrides of the default profile)
     ("default (calibrated)", {}),
-    ("contact passes 1 (not 8)", {"contact_iterations": 1}),
-    ("sub-steps 2 (not 4)", {"substeps": 2}),
-    ("sub-steps and passes doubled (8, 16)", {"substeps": 8, "contact_iterations": 16}),
-    ("no latency", {"latency": 0, "camera_latency": 0}),
+    (f"contact passes 1 (not {_C})", {"contact_iterations": 1}),
+    (f"sub-steps 4 of 8 passes (not {_S} of {_C})", {"substeps": 4, "contact_iterations": 8}),
+    (f"sub-steps and passes doubled ({2 * _S}, {2 * _C})",
+     {"substeps": 2 * _S, "contact_iterations": 2 * _C}),
+    ("compass one whole step late (no fraction)", {"latency": 1, "latency_fraction": 0.0}),
+    ("no latency", {"latency": 0, "camera_latency": 0, "latency_fraction": 0.0}),
 ]
 
 PROBE = r"""

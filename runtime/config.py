@@ -102,21 +102,24 @@ PROFILES: dict[str, PhysicsProfile] = {
     # Evolution, the paper's way round (its section 3.5): sensor latencies and a large motion noise (it
     # used ten times the measured real noise). Friction, inertia, mass ratio and wheel noise are fitted
     # to the paper's figures for tree 806768 by benchmarks/calibration.py (docs/runtime.md).
+    # The camera lags one control step (100 ms), the compass and range-and-bearing 0.595 of one (60 ms),
+    # both fitted (the paper measured them but does not publish them); 6 sub-steps of 12 passes converge.
     "fast": PhysicsProfile(
         name="fast",
-        substeps=4,
-        contact_iterations=8,
-        frisbee_friction=0.45,
-        frisbee_inertia=0.8,
-        contact_friction=0.57,
+        substeps=6,
+        contact_iterations=12,
+        frisbee_friction=0.459,
+        frisbee_inertia=0.811,
+        contact_friction=0.577,
         robot_friction=0.5,
-        mass_ratio=3.5,
-        wheel_noise=0.20,
+        mass_ratio=5.5,
+        wheel_noise=0.207,
         ir_noise=0.05,
         compass_noise=3.0,
         rab_noise=5.0,
-        latency=1,
+        latency=0,
         camera_latency=1,
+        latency_fraction=0.595,
     ),
     # The stand-in for the physical arena: a different world, not a harsher copy: finer physics, other
     # friction, contact and mass values, real-sized (smaller) noise, the same latencies.

@@ -124,9 +124,9 @@ def test_finer_sub_steps_change_scripted_pushes_little_and_less_and_less():
     # three 5 s scripted pushes (one robot; two robots at once; a robot pushing a robot): the frisbee
     # travels up to 0.6 m; the physics converges, so halving the sub-step changes where things end up
     # by millimetres, and by less each time (a sub-step-dependent law, such as a decay applied per
-    # sub-step, moves them by centimetres)
+    # sub-step, moves them by centimetres); from the profile's own step count up
     ends = []
-    for n in (4, 8, 16):
+    for n in (QUIET.substeps, 2 * QUIET.substeps, 4 * QUIET.substeps):
         sim = make(dataclasses.replace(QUIET, substeps=n), robots=2, sims=3)
         poses = [
             [[0.2, 0.02, math.pi], [0.3, -0.1, 2.8]],

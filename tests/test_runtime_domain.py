@@ -22,7 +22,7 @@ def domains(physics, scenarios, seed=3):
 def test_off_every_scenario_has_the_profile_numbers():
     fast = profile("fast")
     d = domains(fast, np.arange(64))
-    want = [fast.contact_friction, fast.frisbee_friction * G, fast.wheel_noise, fast.latency]
+    want = [fast.contact_friction, fast.frisbee_friction * G, fast.wheel_noise, 1.0]  # latency on
     assert np.allclose(d, np.tile(want, (64, 1)), rtol=1e-6)
 
 
@@ -34,7 +34,7 @@ def test_on_each_scenario_draws_within_the_documented_ranges():
         scale = d[:, k] / base[k]
         assert (scale >= lo - 1e-6).all() and (scale <= hi + 1e-6).all()
         assert scale.max() - scale.min() > 0.5 * (hi - lo)  # spread over the range, not one value
-    assert set(d[:, 3]) == {0.0, float(fast.latency)}
+    assert set(d[:, 3]) == {0.0, 1.0}  # the profile's latencies on, or none
     # keyed by (seed, scenario): the same scenario in another batch slot draws the same domain
     again = domains(dataclasses.replace(fast, randomise=True), np.array([40, 7, 12]))
     assert np.array_equal(again, d[[40, 7, 12]])

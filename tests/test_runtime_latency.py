@@ -19,8 +19,9 @@ BLIND = parse("(movcv vgoal 1 70)")  # turns on the spot and drives: never reads
 
 
 def logged(**physics):
-    """Scenario 3 of a 5-robot swarm (noise as in `fast`) with the given latencies, logged."""
-    phys = dataclasses.replace(profile("fast"), **physics)
+    """Scenario 3 of a 5-robot swarm (noise as in `fast`) with the given latencies (no fraction of a
+    step unless given), logged."""
+    phys = dataclasses.replace(profile("fast"), **{"latency_fraction": 0.0, **physics})
     sim = Simulator(SimConfig(robots=5, physics_override=phys), max_sims=1)
     sim.reset(np.array([3]), 11)
     sim.load([BLIND], np.zeros(1, int))
