@@ -100,10 +100,10 @@ RANDOM_RANGES: tuple[tuple[float, float], ...] = (
 
 PROFILES: dict[str, PhysicsProfile] = {
     # Evolution, the paper's way round (its section 3.5): sensor latencies and a large motion noise (it
-    # used ten times the measured real noise). Friction, inertia, mass ratio and wheel noise are fitted
-    # to the paper's figures for tree 806768 by benchmarks/calibration.py (docs/runtime.md).
-    # The camera lags one control step (100 ms), the compass and range-and-bearing 0.595 of one (60 ms),
-    # both fitted (the paper measured them but does not publish them); 6 sub-steps of 12 passes converge.
+    # used ten times the measured real noise). Friction, inertia, mass ratio, wheel noise and the
+    # latencies (camera one control step, 100 ms; compass and range-and-bearing 0.595 of one, 60 ms: the
+    # paper measured them but does not publish them) are fitted to the paper's figures for tree 806768
+    # by benchmarks/calibration.py at 6 sub-steps of 12 passes, where they converge (docs/runtime.md).
     "fast": PhysicsProfile(
         name="fast",
         substeps=6,
@@ -122,7 +122,7 @@ PROFILES: dict[str, PhysicsProfile] = {
         latency_fraction=0.595,
     ),
     # The stand-in for the physical arena: a different world, not a harsher copy: finer physics, other
-    # friction, contact and mass values, real-sized (smaller) noise, the same latencies.
+    # friction, contact and mass values, real-sized (smaller) noise, whole-step latencies.
     "reality": PhysicsProfile(
         name="reality",
         substeps=8,
